@@ -1,0 +1,18 @@
+# Every third-party dependency comes from a Debian package (scripts/setup installs them).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+
+if(NOT EVTR_FUZZ)
+  find_package(yaml-cpp REQUIRED)
+  find_package(CLI11 REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(Threads REQUIRED)
+  if(EVTR_BUILD_TESTS)
+    find_package(GTest REQUIRED)
+    find_package(benchmark REQUIRED)
+  endif()
+endif()

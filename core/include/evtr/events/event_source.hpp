@@ -1,0 +1,59 @@
+#pragma once
+/// The streaming event source interface shared by files, the simulator and live cameras.
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "evtr/common/result.hpp"
+#include "evtr/events/event.hpp"
+
+namespace evtr {
+
+/// Encodings evtr reads; the writers cover evt3, dat and csv.
+enum class Encoding { evt2, evt21, evt21_legacy, evt3, dat, csv };
+
+/// The name used in `evtr info` and headers: "EVT2.0", "EVT2.1", "EVT2.1-legacy", "EVT3.0", "DAT", "CSV".
+std::string_view to_string(Encoding e) noexcept;
+
+/// Counters a source keeps while decoding.
+struct SourceStats {
+  std::uint64_t events = 0;            ///< CD events delivered so far
+  std::uint64_t out_of_geometry = 0;   ///< CD events dropped because x >= width or y >= height
+  std::uint64_t triggers = 0;          ///< external trigger events decoded so far
+  std::uint64_t skipped_words = 0;     ///< words ignored by design (padding, OTHERS, IMU, before the first TIME_HIGH)
+  std::uint64_t bytes = 0;             ///< bytes of event data consumed so far (after the header)
+};
+
+/// A stream of CD events read in chunks into a caller's buffer, in bounded memory.
+/// Single-threaded: the thread that reads owns the source.
+class EventSource {
+ public:
+  virtual ~EventSource() = default;
+
+  /// Sensor geometry of the stream.
+  virtual Geometry geometry() const noexcept = 0;
+
+  /// Encoding of the underlying data.
+  virtual Encoding encoding() const noexcept = 0;
+
+  /// Fills `out` from the front with up to out.size() events and returns how many; 0 only at end
+  /// of stream. An Error (naming the source, the problem and the byte offset) ends the stream.
+  virtual Result<std::size_t> read(std::span<Event> out) = 0;
+
+  /// True once read() has returned 0 or an error.
+  virtual bool at_end() const noexcept = 0;
+
+  /// Decoding counters so far.
+  virtual SourceStats stats() const noexcept = 0;
+
+  /// Moves the trigger events decoded since the last call to the end of `out`.
+  virtual void take_triggers(std::vector<TriggerEvent>& out) = 0;
+
+  /// A name for messages: the file path, "simulator", a camera serial.
+  virtual const std::string& name() const noexcept = 0;
+};
+
+}  // namespace evtr

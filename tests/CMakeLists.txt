@@ -1,0 +1,35 @@
+# One GoogleTest executable per module folder (tests/<module>/*.cpp), discovered by ctest.
+include(GoogleTest)
+
+# ../shared/data beside the project root: tests that need it skip with a message when absent.
+get_filename_component(EVTR_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+add_library(evtr_test_support INTERFACE)
+target_include_directories(evtr_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_compile_definitions(evtr_test_support INTERFACE
+  EVTR_SHARED_DATA_DIR="${EVTR_SHARED_DATA_DIR}"
+  EVTR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  EVTR_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_link_libraries(evtr_test_support INTERFACE GTest::gtest GTest::gtest_main GTest::gmock)
+
+file(GLOB EVTR_TEST_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${EVTR_TEST_DIRS})
+  if(IS_DIRECTORY ${dir} AND NOT dir MATCHES "/support$")
+    get_filename_component(module ${dir} NAME)
+    file(GLOB sources CONFIGURE_DEPENDS ${dir}/*.cpp)
+    if(sources)
+      set(target evtr_tests_${module})
+      add_executable(${target} ${sources})
+      target_link_libraries(${target} PRIVATE evtr_core evtr_test_support evtr_warnings evtr_tuning
+        PkgConfig::FFTW3F opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json)
+      if(TARGET evtr_runtime)
+        target_link_libraries(${target} PRIVATE evtr_runtime)
+      endif()
+      if(TARGET evtr)
+        add_dependencies(${target} evtr)
+        target_compile_definitions(${target} PRIVATE EVTR_CLI="$<TARGET_FILE:evtr>")
+      endif()
+      gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    endif()
+  endif()
+endforeach()
