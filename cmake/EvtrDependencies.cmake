@@ -8,6 +8,10 @@ find_package(spdlog REQUIRED)
 
 if(NOT EVTR_FUZZ)
   find_package(yaml-cpp REQUIRED)
+  # Debian's yaml-cpp 0.7 exports a plain `yaml-cpp` target; newer releases export the namespaced one.
+  if(TARGET yaml-cpp AND NOT TARGET yaml-cpp::yaml-cpp)
+    add_library(yaml-cpp::yaml-cpp ALIAS yaml-cpp)
+  endif()
   find_package(CLI11 REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(Threads REQUIRED)
