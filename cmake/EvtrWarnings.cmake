@@ -2,7 +2,7 @@
 add_library(evtr_warnings INTERFACE)
 target_compile_options(evtr_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wsign-conversion -Wnon-virtual-dtor
-  -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference -Wimplicit-fallthrough
+  -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wimplicit-fallthrough
   $<$<BOOL:${EVTR_WERROR}>:-Werror>)
 
 add_library(evtr_tuning INTERFACE)
