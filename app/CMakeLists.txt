@@ -1,6 +1,12 @@
+# evtr_runtime: session wiring, config, snapshots, commands (used by the CLI, the GUI and the web server).
+file(GLOB_RECURSE EVTR_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/runtime/src/*.cpp)
+add_library(evtr_runtime STATIC ${EVTR_RUNTIME_SOURCES})
+target_include_directories(evtr_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime/include)
+target_link_libraries(evtr_runtime PUBLIC evtr_core evtr_hw PRIVATE yaml-cpp::yaml-cpp fmt::fmt evtr_warnings evtr_tuning)
+
 # The evtr command-line application (one binary, subcommands).
 file(GLOB EVTR_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(evtr ${EVTR_APP_SOURCES})
 target_include_directories(evtr PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(evtr PRIVATE evtr_core evtr_hw CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(evtr PRIVATE evtr_runtime evtr_core evtr_hw CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_imgcodecs PkgConfig::FFTW3F evtr_warnings evtr_tuning)

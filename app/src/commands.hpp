@@ -1,18 +1,39 @@
 #pragma once
-// Subcommand registration: each command file adds its subcommand and the action to run.
+// Subcommand registration and what every command shares: the global options, the effective
+// config, and one-line error reporting.
 
 #include <functional>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
+#include "evtr/app/config.hpp"
+#include "evtr/common/result.hpp"
+
 namespace evtr::cli {
+
+/// Options that apply to every subcommand.
+struct GlobalOptions {
+  std::string config_path;  ///< --config FILE (empty: built-in defaults)
+  std::string log_level;    ///< --log-level (empty: from config)
+};
 
 /// The action chosen by parsing; set by the subcommand's callback.
 struct Registry {
-  std::function<int()> action;  ///< runs the chosen subcommand, returns the exit code
+  GlobalOptions global;          ///< filled by the top-level options
+  std::function<int()> action;   ///< runs the chosen subcommand, returns the exit code
   /// Runs the chosen action (0 when none was chosen, e.g. --help).
   int run() const { return action ? action() : 0; }
 };
+
+/// The config from --config (or defaults), with --log-level applied; logs at the chosen level.
+Result<app::Config> effective_config(const GlobalOptions& global);
+
+/// Prints "evtr: error: <message>" to stderr and returns the exit code for errors (1).
+int report(const Error& error);
+
+/// True when stderr is a terminal (progress lines are shown only then, or when forced).
+bool stderr_is_tty() noexcept;
 
 /// Adds every subcommand.
 void register_all(CLI::App& app, Registry& registry);
@@ -21,5 +42,6 @@ void register_info(CLI::App& app, Registry& registry);     ///< evtr info
 void register_convert(CLI::App& app, Registry& registry);  ///< evtr convert
 void register_match(CLI::App& app, Registry& registry);    ///< evtr match
 void register_bench(CLI::App& app, Registry& registry);    ///< evtr bench
+void register_config(CLI::App& app, Registry& registry);   ///< evtr config
 
 }  // namespace evtr::cli
