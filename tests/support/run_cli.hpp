@@ -1,0 +1,61 @@
+#pragma once
+// Runs the evtr binary as a user would and captures its exit code, stdout and stderr.
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+
+namespace evtr::test {
+
+/// What one run of the CLI produced.
+struct CliResult {
+  int exit_code = -1;  ///< process exit status (-1 if it did not exit normally)
+  std::string out;     ///< stdout
+  std::string err;     ///< stderr
+};
+
+/// A fresh directory under the system temp dir, removed by the destructor.
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "evtr-test-XXXXXX").string();
+    path_ = ::mkdtemp(tmpl.data());
+  }
+  ~TempDir() { std::error_code ec; std::filesystem::remove_all(path_, ec); }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  /// The directory.
+  const std::filesystem::path& path() const { return path_; }
+  /// A path inside it.
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// Runs `evtr <args>` (args are passed to /bin/sh as written) with stdin closed.
+inline CliResult run_cli(const std::string& args) {
+  TempDir dir;
+  const auto out = dir / "out", err = dir / "err";
+  const std::string cmd = std::string("'") + EVTR_CLI + "' " + args + " </dev/null >'" + out.string() + "' 2>'" + err.string() + "'";
+  const int status = std::system(cmd.c_str());
+  CliResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+}  // namespace evtr::test
