@@ -4,7 +4,8 @@ file(GLOB_RECURSE EVTR_HW_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 if(EVTR_HW_SOURCES)
   add_library(evtr_hw STATIC ${EVTR_HW_SOURCES})
   target_include_directories(evtr_hw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(evtr_hw PUBLIC evtr_core PRIVATE evtr_warnings evtr_tuning)
+  target_link_libraries(evtr_hw PUBLIC evtr_core
+    PRIVATE yaml-cpp::yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs evtr_warnings evtr_tuning)
 else()
   add_library(evtr_hw INTERFACE)
   target_link_libraries(evtr_hw INTERFACE evtr_core)

@@ -1,0 +1,54 @@
+#pragma once
+/// The robot-base interface shared by the CAN driver and the simulator: velocity command in,
+/// odometry out. Pure interface: no devices, no threads.
+
+#include <string>
+
+#include "evtr/common/pose.hpp"
+#include "evtr/common/result.hpp"
+#include "evtr/common/time.hpp"
+
+namespace evtr {
+
+/// A body-frame velocity command for a differential / skid-steer base.
+struct VelocityCommand {
+  double v_mps = 0.0;    ///< forward speed, positive forwards
+  double w_radps = 0.0;  ///< yaw rate, CCW positive
+};
+
+/// One odometry reading: the base pose in the odometry frame and the measured body velocity.
+struct OdometrySample {
+  TimeUs t_us = 0;        ///< time of the reading (device or virtual clock)
+  Pose2 T_odom_base;      ///< integrated pose of the base in the odometry frame
+  double v_mps = 0.0;     ///< measured forward speed
+  double w_radps = 0.0;   ///< measured yaw rate
+};
+
+/// Static limits of a base, which controllers clamp to.
+struct BaseLimits {
+  double v_max_mps = 2.5;        ///< |v| limit
+  double w_max_radps = 2.5;      ///< |w| limit
+  double a_max_mps2 = 1.5;       ///< |dv/dt| limit
+  double alpha_max_radps2 = 3.0; ///< |dw/dt| limit
+};
+
+/// A mobile base: takes velocity commands, reports odometry. Single-threaded: the thread that
+/// drives the base owns it (live drivers run their own TX loop behind this interface).
+class RobotBase {
+ public:
+  virtual ~RobotBase() = default;
+
+  /// Sets the command the base should follow until the next call (clamped to the limits).
+  virtual Result<void> command(const VelocityCommand& cmd) = 0;
+
+  /// The newest odometry reading.
+  virtual Result<OdometrySample> odometry() = 0;
+
+  /// The limits the base enforces.
+  virtual BaseLimits limits() const noexcept = 0;
+
+  /// A name for messages: "simulator", "can0".
+  virtual const std::string& name() const noexcept = 0;
+};
+
+}  // namespace evtr
