@@ -23,6 +23,7 @@ struct SourceStats {
   std::uint64_t events = 0;            ///< CD events delivered so far
   std::uint64_t out_of_geometry = 0;   ///< CD events dropped because x >= width or y >= height
   std::uint64_t triggers = 0;          ///< external trigger events decoded so far
+  std::uint64_t triggers_dropped = 0;  ///< triggers discarded because take_triggers() fell 2^20 behind
   std::uint64_t skipped_words = 0;     ///< words ignored by design (padding, OTHERS, IMU, before the first TIME_HIGH)
   std::uint64_t bytes = 0;             ///< bytes of event data consumed so far (after the header)
 };
@@ -40,7 +41,9 @@ class EventSource {
   virtual Encoding encoding() const noexcept = 0;
 
   /// Fills `out` from the front with up to out.size() events and returns how many; 0 only at end
-  /// of stream. An Error (naming the source, the problem and the byte offset) ends the stream.
+  /// of stream (or for an empty `out`, which changes nothing). Events decoded before a problem
+  /// are delivered first; the Error (naming the source, the problem and the byte offset) comes
+  /// with the next call and ends the stream.
   virtual Result<std::size_t> read(std::span<Event> out) = 0;
 
   /// True once read() has returned 0 or an error.

@@ -19,8 +19,8 @@ enum class FileKind { raw, dat, csv };
 
 /// Options for opening a recording.
 struct OpenOptions {
-  std::size_t chunk_bytes = std::size_t{1} << 20;  ///< bytes read from the stream at a time
-  Geometry csv_geometry = kImx636Geometry;         ///< CSV carries no geometry: this is assumed
+  std::size_t chunk_bytes = std::size_t{1} << 20;  ///< bytes read from the stream at a time (1 .. 256 MiB)
+  Geometry csv_geometry = kImx636Geometry;  ///< assumed for CSV, and for DAT without `% Width`/`% Height`
 };
 
 /// The parsed `% key value` header of a RAW or DAT file.
