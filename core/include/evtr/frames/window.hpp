@@ -14,13 +14,34 @@
 
 namespace evtr {
 
+namespace detail {
+/// Sensor pixel -> frame pixel lookup for the framers' per-event loops: unlike Binning::map() it
+/// has no branches (out-of-sensor coordinates are clamped onto a sentinel entry, and any sentinel
+/// makes the sum negative).
+struct PixelLut {
+  std::vector<std::int32_t> col;  ///< sensor x (clamped to width) -> frame column, or a large negative
+  std::vector<std::int32_t> row;  ///< sensor y (clamped to height) -> row * frame width, or a large negative
+  std::uint32_t max_x = 0;        ///< sensor width: the sentinel entry of `col`
+  std::uint32_t max_y = 0;        ///< sensor height: the sentinel entry of `row`
+
+  /// The same lookup as `binning`, as tables.
+  static PixelLut from(const Binning& binning);
+  /// Frame pixel index of a sensor pixel, or a negative number when it is cropped.
+  std::int32_t operator()(std::uint16_t x, std::uint16_t y) const noexcept {
+    const std::uint32_t xi = x < max_x ? x : max_x;
+    const std::uint32_t yi = y < max_y ? y : max_y;
+    return row[yi] + col[xi];
+  }
+};
+}  // namespace detail
+
 /// Sliding window of the last N events, advancing by M events (paper III-A). Keeps per-pixel
 /// counts incrementally, so a frame costs O(M). Frame k covers in-frame events [kM, kM + N); no
 /// frame is produced before N events have arrived. Cropped events (see Binning) are not counted.
 /// Single-threaded; allocation-free after construction.
 class CountWindowFramer {
  public:
-  /// Errors when N < 1, M < 1 or M > N.
+  /// Errors when N < 1, M < 1, M > N, or a frame of 2^30 pixels or more.
   static Result<CountWindowFramer> make(const Binning& binning, std::size_t n_events, std::size_t stride);
 
   /// Consumes events until one completes a frame (then frame_ready() is true) or all are used;
@@ -39,7 +60,7 @@ class CountWindowFramer {
   std::uint64_t cropped() const noexcept { return cropped_; }
   /// Events currently in the window (N once full).
   std::size_t size() const noexcept { return filled_; }
-  /// Forgets all events.
+  /// Forgets all events and zeroes the counters (frames, cropped), as if just made.
   void reset() noexcept;
 
   /// Window size N.
@@ -50,6 +71,7 @@ class CountWindowFramer {
  private:
   CountWindowFramer(const Binning& binning, std::size_t n, std::size_t m);
   Binning binning_;
+  detail::PixelLut lut_;
   std::size_t stride_ = 1;
   std::vector<std::int32_t> ring_;    // pixel index of each event in the window, oldest at head_
   std::vector<std::uint32_t> counts_; // events per frame pixel in the window
@@ -64,8 +86,12 @@ class CountWindowFramer {
 };
 
 /// Fixed-time window for the ablation: frame k covers [t0 + k*stride, t0 + k*stride + duration)
-/// where t0 is the first event's time; it completes when an event at or after its end arrives.
-/// Memory grows with the number of events in one window. Single-threaded.
+/// where t0 is the first event's time; it completes when an event at or after its end arrives
+/// (that event is not consumed: it belongs to a later window). Every window is produced, also
+/// empty ones during a gap in the stream. Events are expected in time order; one older than the
+/// window being filled is dropped. Cropped events are not counted. Memory grows with the number
+/// of events in one window (push() then allocates; an allocation failure terminates).
+/// Single-threaded.
 class TimeWindowFramer {
  public:
   /// Errors when duration < 1 us, stride < 1 us, or stride > duration.
@@ -84,13 +110,18 @@ class TimeWindowFramer {
   std::uint64_t frames() const noexcept { return frames_; }
   /// Events in the completed window.
   std::size_t size() const noexcept { return window_count_; }
-  /// Forgets all events.
+  /// Events cropped by the binning so far.
+  std::uint64_t cropped() const noexcept { return cropped_; }
+  /// Forgets all events and zeroes the counters, as if just made.
   void reset() noexcept;
 
  private:
   TimeWindowFramer(const Binning& binning, TimeUs duration, TimeUs stride);
   struct Entry { TimeUs t_us; std::int32_t pixel; };
+  void expire(TimeUs start_us) noexcept;
+  void enqueue(Entry e) noexcept;
   Binning binning_;
+  detail::PixelLut lut_;
   TimeUs duration_us_ = 1;
   TimeUs stride_us_ = 1;
   std::vector<Entry> queue_;          // ring of events not yet expired, grows as needed
@@ -102,6 +133,7 @@ class TimeWindowFramer {
   TimeUs frame_end_us_ = 0;
   std::size_t window_count_ = 0;
   std::uint64_t frames_ = 0;
+  std::uint64_t cropped_ = 0;
   bool ready_ = false;
 };
 
