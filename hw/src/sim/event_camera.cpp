@@ -1,0 +1,170 @@
+#include "evtr/hw/sim/event_camera.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace evtr::sim {
+
+Result<EventCamera> EventCamera::make(Geometry sensor, int render_width, int render_height,
+                                      const EventCameraConfig& config) {
+  if (render_width <= 0 || render_height <= 0 || sensor.width <= 0 || sensor.height <= 0)
+    return fail(ErrorCode::invalid_argument, "event camera: sizes must be positive");
+  if (sensor.width % render_width != 0 || sensor.height % render_height != 0 ||
+      sensor.width / render_width != sensor.height / render_height)
+    return fail(ErrorCode::invalid_argument, "event camera: the sensor (" + std::to_string(sensor.width) + "x" +
+                                                 std::to_string(sensor.height) + ") must be the same integer multiple of the render size (" +
+                                                 std::to_string(render_width) + "x" + std::to_string(render_height) + ") in both directions");
+  if (!(config.c_pos > 0) || !(config.c_neg > 0) || config.c_sigma < 0 || config.c_min <= 0 || config.refractory_us < 0 ||
+      config.leak_hz < 0 || config.shot_noise_hz < 0 || !(config.log_eps > 0))
+    return fail(ErrorCode::invalid_argument, "event camera: thresholds must be > 0, rates and sigma >= 0");
+  EventCamera cam;
+  cam.config_ = config;
+  cam.sensor_ = sensor;
+  cam.w_ = render_width;
+  cam.h_ = render_height;
+  cam.k_ = sensor.width / render_width;
+  cam.kk_ = static_cast<std::size_t>(cam.k_) * static_cast<std::size_t>(cam.k_);
+  const std::size_t n = static_cast<std::size_t>(render_width) * static_cast<std::size_t>(render_height);
+  const std::size_t ns = n * cam.kk_;
+  cam.l_prev_.assign(n, 0.0f);
+  cam.l_new_.assign(n, 0.0f);
+  cam.lo_.assign(n, 0.0f);
+  cam.hi_.assign(n, 0.0f);
+  cam.ref_.assign(ns, 0.0f);
+  cam.cp_.resize(ns);
+  cam.cm_.resize(ns);
+  cam.last_.assign(ns, std::numeric_limits<TimeUs>::min() / 2);
+  Rng fpn(hash_mix(config.seed, 0xF1E1D));
+  for (std::size_t i = 0; i < ns; ++i) {
+    cam.cp_[i] = static_cast<float>(std::max(config.c_min, config.c_pos + config.c_sigma * fpn.normal()));
+    cam.cm_[i] = static_cast<float>(std::max(config.c_min, config.c_neg + config.c_sigma * fpn.normal()));
+  }
+  cam.noise_rng_ = Rng(hash_mix(config.seed, 0x5407));
+  cam.scratch_.reserve(1 << 16);
+  cam.counts_.reserve(1 << 16);
+  return cam;
+}
+
+std::size_t EventCamera::block_major(std::uint32_t x, std::uint32_t y) const noexcept {
+  const auto k = static_cast<std::uint32_t>(k_);
+  const std::size_t p = static_cast<std::size_t>(y / k) * static_cast<std::size_t>(w_) + (x / k);
+  return p * kk_ + static_cast<std::size_t>((y % k) * k + (x % k));
+}
+
+void EventCamera::reset(std::span<const float> linear, TimeUs t_us) noexcept {
+  const auto eps = static_cast<float>(config_.log_eps);
+  for (std::size_t p = 0; p < l_prev_.size(); ++p) {
+    const float l = fast_ln(eps + std::max(0.0f, linear[p]));
+    l_prev_[p] = l;
+    float lo = -1e30f, hi = 1e30f;
+    for (std::size_t s = 0; s < kk_; ++s) {
+      const std::size_t i = p * kk_ + s;
+      ref_[i] = l;
+      lo = std::max(lo, l - cm_[i]);
+      hi = std::min(hi, l + cp_[i]);
+    }
+    lo_[p] = lo;
+    hi_[p] = hi;
+  }
+  std::fill(last_.begin(), last_.end(), std::numeric_limits<TimeUs>::min() / 2);
+  t_us_ = t_us;
+  next_shot_s_ = to_seconds(t_us) + (config_.shot_noise_hz > 0 ? noise_rng_.exponential() / (config_.shot_noise_hz * static_cast<double>(ref_.size())) : 1e30);
+  next_leak_s_ = to_seconds(t_us) + (config_.leak_hz > 0 ? noise_rng_.exponential() / (config_.leak_hz * static_cast<double>(ref_.size())) : 1e30);
+}
+
+bool EventCamera::emit(std::size_t i, TimeUs t, bool on) noexcept {
+  const std::size_t p = i / kk_, s = i % kk_;
+  const auto k = static_cast<std::size_t>(k_);
+  return emit_at(i, static_cast<std::uint32_t>((p % static_cast<std::size_t>(w_)) * k + s % k),
+                 static_cast<std::uint32_t>((p / static_cast<std::size_t>(w_)) * k + s / k), t, on);
+}
+
+void EventCamera::process_block(std::size_t p, float l0, float l1, TimeUs t0, TimeUs dt) noexcept {
+  const float dl = l1 - l0;
+  const double inv = dl != 0.0f ? static_cast<double>(dt) / static_cast<double>(dl) : 0.0;
+  const auto k = static_cast<std::uint32_t>(k_);
+  const auto x0 = static_cast<std::uint32_t>(p % static_cast<std::size_t>(w_)) * k;
+  const auto y0 = static_cast<std::uint32_t>(p / static_cast<std::size_t>(w_)) * k;
+  const auto dtd = static_cast<double>(dt);
+  float lo = -1e30f, hi = 1e30f;
+  std::size_t i = p * kk_;
+  for (std::uint32_t sy = 0; sy < k; ++sy)
+    for (std::uint32_t sx = 0; sx < k; ++sx, ++i) {
+      float ref = ref_[i];
+      if (dl > 0.0f) {
+        const float c = cp_[i];
+        while (l1 >= ref + c) {
+          ref += c;
+          const double off = std::clamp(static_cast<double>(ref - l0) * inv, 1.0, dtd);
+          if (emit_at(i, x0 + sx, y0 + sy, t0 + static_cast<TimeUs>(off + 0.5), true)) ++stats_.signal;
+        }
+      } else if (dl < 0.0f) {
+        const float c = cm_[i];
+        while (l1 <= ref - c) {
+          ref -= c;
+          const double off = std::clamp(static_cast<double>(ref - l0) * inv, 1.0, dtd);
+          if (emit_at(i, x0 + sx, y0 + sy, t0 + static_cast<TimeUs>(off + 0.5), false)) ++stats_.signal;
+        }
+      }
+      ref_[i] = ref;
+      lo = std::max(lo, ref - cm_[i]);
+      hi = std::min(hi, ref + cp_[i]);
+    }
+  lo_[p] = lo;
+  hi_[p] = hi;
+}
+
+void EventCamera::add_noise(TimeUs t0, TimeUs t1) noexcept {
+  const double end_s = to_seconds(t1);
+  const auto ns = static_cast<std::uint32_t>(ref_.size());
+  const auto sw = static_cast<std::uint32_t>(sensor_.width);
+  auto draw = [&](double& next_s, double rate_per_pixel, bool leak) {
+    if (rate_per_pixel <= 0) return;
+    const double total = rate_per_pixel * static_cast<double>(ns);
+    while (next_s <= end_s) {
+      const TimeUs t = std::clamp<TimeUs>(static_cast<TimeUs>(std::ceil(next_s * 1e6)), t0 + 1, t1);
+      const std::uint32_t pix = noise_rng_.below(ns);
+      const bool on = leak ? true : (noise_rng_.next() >> 63) != 0;
+      if (emit(block_major(pix % sw, pix / sw), t, on)) ++stats_.noise;
+      next_s += noise_rng_.exponential() / total;
+    }
+  };
+  draw(next_shot_s_, config_.shot_noise_hz, false);
+  draw(next_leak_s_, config_.leak_hz, true);
+}
+
+void EventCamera::step(std::span<const float> linear, TimeUs t_us, std::vector<Event>& out) {
+  const TimeUs t0 = t_us_;
+  const TimeUs dt = t_us - t0;
+  if (dt <= 0) return;
+  const auto eps = static_cast<float>(config_.log_eps);
+  const std::size_t n = l_prev_.size();
+  float* __restrict ln = l_new_.data();
+  const float* __restrict lin = linear.data();
+  for (std::size_t p = 0; p < n; ++p) ln[p] = fast_ln(eps + std::max(0.0f, lin[p]));
+  scratch_.clear();
+  for (std::size_t p = 0; p < n; ++p) {
+    const float l1 = ln[p];
+    if (l1 > hi_[p] || l1 < lo_[p]) process_block(p, l_prev_[p], l1, t0, dt);
+  }
+  std::swap(l_prev_, l_new_);
+  add_noise(t0, t_us);
+  t_us_ = t_us;
+
+  // Counting sort by timestamp: O(events + dt), stable, so equal times keep pixel order.
+  const auto buckets = static_cast<std::size_t>(dt) + 1;
+  counts_.assign(buckets + 1, 0u);
+  for (const Event& e : scratch_) ++counts_[static_cast<std::size_t>(e.t_us - t0)];
+  std::uint32_t sum = 0;
+  for (auto& c : counts_) {
+    const std::uint32_t v = c;
+    c = sum;
+    sum += v;
+  }
+  if (sorted_.size() < scratch_.size()) sorted_.resize(scratch_.size());
+  for (const Event& e : scratch_) sorted_[counts_[static_cast<std::size_t>(e.t_us - t0)]++] = e;
+  out.insert(out.end(), sorted_.begin(), sorted_.begin() + static_cast<std::ptrdiff_t>(scratch_.size()));
+}
+
+}  // namespace evtr::sim

@@ -1,0 +1,231 @@
+#include "evtr/hw/sim/renderer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace evtr::sim {
+
+namespace {
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+}
+
+double PinholeConfig::focal_px() const noexcept { return 0.5 * width / std::tan(0.5 * hfov_deg * kDegToRad); }
+
+Pose2 PinholeConfig::T_base_camera() const noexcept { return Pose2{forward_m, lateral_m, yaw_deg * kDegToRad}; }
+
+Result<Renderer> Renderer::make(const Scene& scene, const PinholeConfig& config) {
+  if (config.width < 2 || config.height < 2) return fail(ErrorCode::invalid_argument, "camera: width and height must be >= 2");
+  if (!(config.hfov_deg > 1.0 && config.hfov_deg < 170.0))
+    return fail(ErrorCode::invalid_argument, "camera: hfov_deg must be in (1, 170)");
+  if (config.height_m < 0.05) return fail(ErrorCode::invalid_argument, "camera: height_m must be >= 0.05");
+  if (scene.world().ceiling_m > 0 && config.height_m >= scene.world().ceiling_m)
+    return fail(ErrorCode::invalid_argument, "camera: height_m must be below the ceiling");
+  Renderer r;
+  r.scene_ = &scene;
+  r.config_ = config;
+  r.f_ = config.focal_px();
+  r.cx_ = 0.5 * config.width;
+  r.cy_ = 0.5 * config.height;
+  const auto W = static_cast<std::size_t>(config.width), H = static_cast<std::size_t>(config.height);
+  r.xn_.resize(W);
+  for (std::size_t c = 0; c < W; ++c) r.xn_[c] = (static_cast<double>(c) + 0.5 - r.cx_) / r.f_;
+  r.row_depth_.assign(H, 0.0f);
+  const double ceil_m = scene.world().ceiling_m;
+  for (std::size_t y = 0; y < H; ++y) {
+    const double dy = static_cast<double>(y) + 0.5 - r.cy_;
+    if (dy > 0) r.row_depth_[y] = static_cast<float>(r.f_ * config.height_m / dy);
+    else if (dy < 0 && ceil_m > 0) r.row_depth_[y] = static_cast<float>(r.f_ * (ceil_m - config.height_m) / -dy);
+  }
+  // Mip level per floor row: the pixel footprint grows with depth and, at grazing angles, with
+  // depth / height; using the larger keeps distant floor from aliasing into spurious events.
+  const auto& world = scene.world();
+  r.floor_level_.resize(world.textures.size());
+  for (std::size_t t = 0; t < world.textures.size(); ++t) {
+    const BakedTexture& tex = scene.floor_texture(static_cast<int>(t));
+    if (tex.levels.empty()) continue;
+    r.floor_level_[t].resize(H);
+    for (std::size_t y = 0; y < H; ++y) {
+      const double z = r.row_depth_[y];
+      const double plane_h = static_cast<double>(y) + 0.5 > r.cy_ ? config.height_m : std::max(0.05, ceil_m - config.height_m);
+      const double footprint = z / r.f_ * std::max(1.0, z / plane_h);
+      r.floor_level_[t][y] = static_cast<std::uint8_t>(tex.level_for(footprint));
+    }
+  }
+  r.hits_.resize(W * kMaxHits);
+  r.hit_count_.assign(W, 0);
+  r.cover_top_.assign(W, 0);
+  r.cover_bot_.assign(W, -1);
+  r.min_depth_.assign(W, 1e3f);
+  r.stamp_.assign(scene.primitives().size(), 0);
+  return r;
+}
+
+void Renderer::render(const Pose2& T_world_camera, std::span<float> out) noexcept {
+  const Scene& scene = *scene_;
+  const World& world = scene.world();
+  const int W = config_.width, H = config_.height;
+  const double h = config_.height_m;
+  const double cyaw = std::cos(T_world_camera.yaw_rad), syaw = std::sin(T_world_camera.yaw_rad);
+  const Eigen::Vector2d cam = T_world_camera.t();
+  const Eigen::Vector2d fwd(cyaw, syaw), right(syaw, -cyaw);
+  const OccluderTest occ{world.ceiling_m > 0 ? world.ceiling_m : 1e9, h, cy_ / f_};
+  const double max_depth = config_.max_depth_m;
+  const float bottom_floor_depth = row_depth_[static_cast<std::size_t>(H - 1)];
+
+  // Pass 1: one ray per column.
+  for (int c = 0; c < W; ++c) {
+    const auto cu = static_cast<std::size_t>(c);
+    const Eigen::Vector2d dir = fwd + xn_[cu] * right;
+    if (++ray_id_ == 0) {
+      std::fill(stamp_.begin(), stamp_.end(), 0u);
+      ray_id_ = 1;
+    }
+    std::span<Hit> hits(hits_.data() + cu * kMaxHits, kMaxHits);
+    std::size_t n = scene.cast(cam, dir, max_depth, occ, hits, stamp_, ray_id_);
+    const auto dyn = scene.distractors();
+    for (std::size_t i = 0; i < dyn.size(); ++i) {
+      const Primitive& p = dyn[i];
+      const Eigen::Vector2d fo = cam - p.a;
+      const double A = dir.squaredNorm(), B = 2.0 * fo.dot(dir), C = fo.squaredNorm() - p.radius_m * p.radius_m;
+      const double disc = B * B - 4.0 * A * C;
+      if (disc < 0.0 || C < 0.0) continue;
+      const double t = (-B - std::sqrt(disc)) / (2.0 * A);
+      if (t <= 0.02 || t > max_depth) continue;
+      const Eigen::Vector2d hp = cam + t * dir - p.a;
+      Hit hit{static_cast<float>(t), static_cast<float>(std::atan2(hp.y(), hp.x()) * p.radius_m), -1 - static_cast<int>(i)};
+      if (n == kMaxHits) {
+        if (hit.depth_m >= hits[n - 1].depth_m) continue;
+        --n;
+      }
+      std::size_t k = n;
+      while (k > 0 && hits[k - 1].depth_m > hit.depth_m) hits[k] = hits[k - 1], --k;
+      hits[k] = hit;
+      ++n;
+    }
+    hit_count_[cu] = static_cast<std::uint8_t>(n);
+    cover_top_[cu] = 0;
+    cover_bot_[cu] = -1;
+    float nearest = bottom_floor_depth;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Primitive& p = hits[i].primitive >= 0 ? scene.primitives()[static_cast<std::size_t>(hits[i].primitive)]
+                                                  : dyn[static_cast<std::size_t>(-1 - hits[i].primitive)];
+      nearest = std::min(nearest, hits[i].depth_m);
+      if (p.base_m <= 1e-6) {
+        const double t = hits[i].depth_m;
+        cover_top_[cu] = std::max(0, static_cast<int>(std::ceil(cy_ + f_ * (h - p.top_m) / t - 0.5)));
+        cover_bot_[cu] = std::min(H - 1, static_cast<int>(std::floor(cy_ + f_ * h / t - 0.5)));
+        break;
+      }
+    }
+    min_depth_[cu] = nearest;
+  }
+
+  // Pass 2: floor, ceiling and sky, row by row, where no grounded surface hides them.
+  const auto& surfaces = world.surfaces;
+  const std::uint8_t* fsurf = scene.floor_surfaces();
+  const float* flight = scene.floor_lights();
+  const Eigen::Vector2d origin = scene.floor_origin();
+  const double inv_cell = 1.0 / scene.floor_cell_m();
+  const int fw = scene.floor_width(), fh = scene.floor_height();
+  const float ambient = scene.ambient();
+  const float default_light = ambient;
+  const float sky = static_cast<float>(world.lighting.sky);
+  for (int y = 0; y < H; ++y) {
+    float* row = out.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(W);
+    const double z = row_depth_[static_cast<std::size_t>(y)];
+    if (z <= 0.0) {  // sky: slightly brighter towards the zenith
+      const float v = sky * static_cast<float>(0.92 + 0.08 * (cy_ - y) / cy_);
+      for (int c = 0; c < W; ++c)
+        if (y < cover_top_[static_cast<std::size_t>(c)] || y > cover_bot_[static_cast<std::size_t>(c)]) row[c] = v;
+      continue;
+    }
+    const bool is_floor = static_cast<double>(y) + 0.5 > cy_;
+    const double zc = std::min(z, max_depth);
+    const Eigen::Vector2d p0 = cam + zc * fwd + zc * xn_[0] * right;
+    const Eigen::Vector2d dp = (zc / f_) * right;
+    for (int c = 0; c < W; ++c) {
+      const auto cu = static_cast<std::size_t>(c);
+      if (y >= cover_top_[cu] && y <= cover_bot_[cu]) continue;
+      const Eigen::Vector2d p = p0 + static_cast<double>(c) * dp;
+      float value;
+      if (is_floor) {
+        const double gx = (p.x() - origin.x()) * inv_cell, gy = (p.y() - origin.y()) * inv_cell;
+        std::size_t cell = 0;
+        bool inside = gx >= 0.0 && gy >= 0.0 && gx < fw && gy < fh;
+        if (inside) cell = static_cast<std::size_t>(static_cast<int>(gy)) * static_cast<std::size_t>(fw) + static_cast<std::size_t>(static_cast<int>(gx));
+        const int s = inside ? fsurf[cell] : world.default_surface;
+        const int tid = surfaces[static_cast<std::size_t>(s)].texture;
+        const BakedTexture& tex = scene.floor_texture(tid);
+        const TextureLevel& lv = tex.levels[floor_level_[static_cast<std::size_t>(tid)][static_cast<std::size_t>(y)]];
+        const float a = z > max_depth ? tex.mean
+                                      : sample_bilinear_pow2(lv, static_cast<float>(p.x()) * lv.texels_per_m_u,
+                                                             static_cast<float>(p.y()) * lv.texels_per_m_v);
+        value = a * (flight && inside ? flight[cell] : default_light);
+      } else {
+        const BakedTexture& tex = scene.floor_texture(world.ceiling_texture);
+        const TextureLevel& lv = tex.levels[floor_level_[static_cast<std::size_t>(world.ceiling_texture)][static_cast<std::size_t>(y)]];
+        value = (z > max_depth ? tex.mean
+                               : sample_bilinear_pow2(lv, static_cast<float>(p.x()) * lv.texels_per_m_u,
+                                                      static_cast<float>(p.y()) * lv.texels_per_m_v)) * ambient;
+      }
+      row[c] = value;
+    }
+  }
+
+  // Pass 3: vertical surfaces, far to near, each over the rows it spans.
+  for (int c = 0; c < W; ++c) {
+    const auto cu = static_cast<std::size_t>(c);
+    const Hit* hits = hits_.data() + cu * kMaxHits;
+    const Eigen::Vector2d dir = fwd + xn_[cu] * right;
+    for (std::size_t i = hit_count_[cu]; i-- > 0;) {
+      const Hit& hit = hits[i];
+      const Primitive& p = hit.primitive >= 0 ? scene.primitives()[static_cast<std::size_t>(hit.primitive)]
+                                              : scene.distractors()[static_cast<std::size_t>(-1 - hit.primitive)];
+      const double t = hit.depth_m;
+      const int y0 = std::max(0, static_cast<int>(std::ceil(cy_ + f_ * (h - p.top_m) / t - 0.5)));
+      const int y1 = std::min(H - 1, static_cast<int>(std::floor(cy_ + f_ * (h - p.base_m) / t - 0.5)));
+      if (y1 < y0) continue;
+      const BakedTexture& tex = scene.wall_texture(p.texture);
+      const TextureLevel& lv = tex.levels[static_cast<std::size_t>(tex.level_for(t / f_))];
+      const float light = flight ? scene.light_at(cam + t * dir) : ambient;
+      // The texture column is fixed for the whole span: resolve it once, then walk v.
+      const float u = hit.u_m * lv.texels_per_m_u;
+      const float fu = std::floor(u);
+      const float au = u - fu;
+      int iu = static_cast<int>(fu) % lv.width;
+      if (iu < 0) iu += lv.width;
+      const int iu1 = iu + 1 == lv.width ? 0 : iu + 1;
+      const int mask = lv.height - 1;
+      const float* tex0 = lv.data.data() + iu;
+      const float* tex1 = lv.data.data() + iu1;
+      const auto tw = static_cast<std::size_t>(lv.width);
+      // v (metres above the floor) falls linearly with the row.
+      const float dv = static_cast<float>(-t / f_) * lv.texels_per_m_v;
+      float v = static_cast<float>(h - (y0 + 0.5 - cy_) * t / f_) * lv.texels_per_m_v;
+      float* dst = out.data() + static_cast<std::size_t>(y0) * static_cast<std::size_t>(W) + cu;
+      for (int y = y0; y <= y1; ++y, v += dv, dst += W) {
+        const float fv = std::floor(v);
+        const float av = v - fv;
+        const auto iv = static_cast<std::size_t>(static_cast<int>(fv) & mask);
+        const auto iv1 = static_cast<std::size_t>((static_cast<int>(fv) + 1) & mask);
+        const float a0 = tex0[iv * tw], a1 = tex1[iv * tw], b0 = tex0[iv1 * tw], b1 = tex1[iv1 * tw];
+        const float top = a0 + au * (a1 - a0), bot = b0 + au * (b1 - b0);
+        *dst = light * (top + av * (bot - top));
+      }
+    }
+  }
+}
+
+double Renderer::max_flow_px_per_s(double v_fwd_mps, double v_left_mps, double w_radps) const noexcept {
+  const double aw = std::fabs(w_radps), av = std::fabs(v_fwd_mps), al = std::fabs(v_left_mps);
+  double best = 0.0;
+  for (std::size_t c = 0; c < xn_.size(); ++c) {
+    const double x = xn_[c] * f_;
+    const double flow = aw * (f_ + x * x / f_) + (av * (std::fabs(x) + cy_) + al * f_) / std::max(0.05f, min_depth_[c]);
+    best = std::max(best, flow);
+  }
+  return best;
+}
+
+}  // namespace evtr::sim
