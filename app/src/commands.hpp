@@ -43,5 +43,8 @@ void register_convert(CLI::App& app, Registry& registry);  ///< evtr convert
 void register_match(CLI::App& app, Registry& registry);    ///< evtr match
 void register_bench(CLI::App& app, Registry& registry);    ///< evtr bench
 void register_config(CLI::App& app, Registry& registry);   ///< evtr config
+void register_sim(CLI::App& app, Registry& registry);      ///< evtr sim render / record
+/// evtr bench sim: call with the `bench` subcommand (app/src/cmd_sim.cpp).
+void register_bench_sim(CLI::App& bench, Registry& registry);
 
 }  // namespace evtr::cli
