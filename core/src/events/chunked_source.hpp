@@ -65,7 +65,7 @@ inline constexpr std::size_t kMaxPendingTriggers = std::size_t{1} << 20;
 
 /// What decoders update besides the events they write.
 struct DecodeContext {
-  SourceStats stats;                       ///< counters (the source fills `bytes`)
+  SourceStats stats;                       ///< counters (the source fills `events` and `bytes`)
   std::vector<TriggerEvent> triggers;      ///< decoded, not yet taken
   std::optional<DecodeFailure> failure;    ///< set by a decoder to stop the stream
 
@@ -152,7 +152,6 @@ class ChunkedSource final : public EventSource {
         const auto produced = static_cast<std::size_t>(cursor - first);
         pos_ += consumed;
         bytes_consumed_ += consumed;
-        ctx_.stats.events += produced;
         if (staged) {
           stage_pos_ = 0;
           stage_len_ = produced;
@@ -171,20 +170,16 @@ class ChunkedSource final : public EventSource {
         }
       }
     } catch (const std::exception& e) {
-      // Only allocation can throw here; report it instead of letting it escape.
+      // Allocation, or a stream with exceptions() enabled: report it instead of letting it escape.
       ctx_.failure = DecodeFailure{ErrorCode::io, std::string("cannot decode: ") + e.what() +
                                                       " at byte " +
                                                       std::to_string(buffer_offset_ + pos_)};
     }
     // Deliver what was decoded before a failure; the failure comes with the next call.
+    ctx_.stats.events += n;
     if (n > 0) return n;
     done_ = true;
-    if (ctx_.failure) {
-      if (!failure_reported_) {
-        failure_reported_ = true;
-        return fail(ctx_.failure->code, name_ + ": " + ctx_.failure->what);
-      }
-    }
+    if (ctx_.failure) return fail(ctx_.failure->code, name_ + ": " + ctx_.failure->what);
     return 0;
   }
 
@@ -241,7 +236,6 @@ class ChunkedSource final : public EventSource {
   bool eof_ = false;        // the stream has no more bytes
   bool finished_ = false;   // decoder_.finish() has run
   bool done_ = false;       // read() has returned 0 or an error
-  bool failure_reported_ = false;
 };
 
 /// Stream factories, one per decoder; each validates nothing the caller already did.

@@ -34,11 +34,19 @@ class CsvDecoder {
       const auto* nl = static_cast<const std::uint8_t*>(
           std::memchr(p, '\n', static_cast<std::size_t>(in.end - p)));
       if (nl == nullptr && !in.eof) {
-        if (static_cast<std::size_t>(in.end - p) >= kMaxCarry)
+        if (static_cast<std::size_t>(in.end - p) >= kMaxCarry) {
+          ++line_;
           fail_at(in, p, "line longer than " + std::to_string(kMaxCarry) + " bytes", ctx);
+        }
         break;
       }
       const std::uint8_t* line_end = nl != nullptr ? nl : in.end;
+      if (static_cast<std::size_t>(line_end - p) >= kMaxCarry) {
+        // Same limit whether or not the whole line fits one buffer, so chunking never matters.
+        ++line_;
+        fail_at(in, p, "line longer than " + std::to_string(kMaxCarry) + " bytes", ctx);
+        break;
+      }
       ++line_;
       const std::string_view line(reinterpret_cast<const char*>(p),
                                   static_cast<std::size_t>(line_end - p));
