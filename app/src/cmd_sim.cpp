@@ -112,7 +112,7 @@ int run_render(const RenderOptions& o) {
   sim::Simulator& s = **made;
   const fs::path out(o.out);
   std::vector<std::uint8_t> gray(s.image().size());
-  sim::linear_to_gray8(s.image(), world->lighting.night ? static_cast<float>(1.0 / std::max(0.05, world->lighting.ambient)) : 1.0f, gray);
+  sim::linear_to_gray8(s.image(), s.gray_gain(), gray);
   if (auto ok = sim::write_gray_png(out, cfg.camera.width, cfg.camera.height, gray); !ok) return report(ok.error());
 
   auto binning = Binning::make(cfg.sensor, cfg.sensor.width / 320);

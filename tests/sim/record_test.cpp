@@ -179,3 +179,42 @@ TEST(Adapters, EventSourceGraySourceAndBaseDriveTheClock) {
 }
 
 }  // namespace
+
+namespace {
+
+struct PaperWorld {
+  const char* file;
+  double length_m;
+  bool night;
+};
+
+// The paper's six trajectories (indoor 65 / 100 / 200 m, outdoor 120 / 223 / 381 m, the last at
+// night) plus the smoke world: the taught route must be drivable on ground truth.
+TEST(ShippedWorlds, PaperRoutesHaveTheirLengthsAndCanBeTaughtWithoutCollision) {
+  const PaperWorld worlds[] = {{"smoke", 17, false},      {"indoor-1", 65, false},  {"indoor-2", 100, false},
+                               {"indoor-3", 200, false},  {"outdoor-1", 120, false}, {"outdoor-2", 223, false},
+                               {"outdoor-3", 381, true}};
+  for (const auto& pw : worlds) {
+    auto w = load_world(fs::path(EVTR_SOURCE_DIR) / "assets" / "worlds" / (std::string(pw.file) + ".yaml"));
+    ASSERT_TRUE(w.has_value()) << w.error().message;
+    const Route& r = w->routes.front();
+    EXPECT_NEAR(r.length_m(), pw.length_m, 0.02 * pw.length_m) << pw.file;
+    EXPECT_EQ(w->lighting.night, pw.night) << pw.file;
+    SimConfig cfg;
+    cfg.events = cfg.gray = false;
+    auto sim = Simulator::make(*w, cfg, r.start);
+    ASSERT_TRUE(sim.has_value()) << sim.error().message;
+    ScriptedOperator op(r);
+    evtr::TimeUs t = 0;
+    while (!op.done() && !(*sim)->collided() && t < 1'000'000'000) {
+      (*sim)->command(op.update((*sim)->truth()));
+      t += 20'000;
+      (*sim)->advance_to(t);
+    }
+    EXPECT_TRUE(op.done()) << pw.file;
+    EXPECT_FALSE((*sim)->collided()) << pw.file << " collided at " << (*sim)->truth().x_m << ", " << (*sim)->truth().y_m;
+    EXPECT_NEAR((*sim)->robot().distance_m(), r.length_m(), 0.02 * r.length_m() + 0.2) << pw.file;
+  }
+}
+
+}  // namespace

@@ -41,16 +41,18 @@ Result<std::unique_ptr<Simulator>> Simulator::make(const World& world, const Sim
     sim->events_.reserve(1 << 20);
   }
   const bool night = world.lighting.night;
-  // Auto exposure: the conventional camera's gain brings the scene's ambient level up to day
-  // level, with more read noise at night (high gain), as a real camera would.
-  sim->gray_gain_ = static_cast<float>(std::clamp(1.0 / std::max(1e-3, world.lighting.ambient), 1.0, 20.0));
   sim->gray_noise_ = config.gray_noise_dn >= 0 ? config.gray_noise_dn : (night ? 6.0 : 2.0);
   sim->next_odom_us_ = static_cast<TimeUs>(std::llround(1e6 / config.robot.odom_rate_hz));
   sim->scene_->update_distractors(0.0);
-  if (config.events || config.gray) {
-    sim->render_now();
-    if (sim->event_cam_) sim->event_cam_->reset(sim->image_, 0);
-  }
+  sim->render_now();
+  if (sim->event_cam_) sim->event_cam_->reset(sim->image_, 0);
+  // Auto exposure, set once from the first view (a real camera adapts slowly; fixed keeps runs
+  // comparable): bring the mean up to mid-grey, never below unity gain. At night the gain is
+  // high, and so is the read noise.
+  double mean = 0.0;
+  for (float v : sim->image_) mean += v;
+  mean /= static_cast<double>(std::max<std::size_t>(1, sim->image_.size()));
+  sim->gray_gain_ = static_cast<float>(std::clamp(0.3 / std::max(1e-4, mean), 1.0, 50.0));
   sim->next_gray_us_ = 0;
   return sim;
 }

@@ -28,19 +28,20 @@ struct EventCameraConfig {
   double c_sigma = 0.03;          ///< per-pixel fixed-pattern standard deviation of each threshold
   double c_min = 0.01;            ///< thresholds are clamped to at least this
   TimeUs refractory_us = 100;     ///< a pixel fires at most once in this time (events inside are dropped)
-  double leak_hz = 0.1;           ///< leak ON events per pixel per second (v2e's reference drift)
-  double shot_noise_hz = 0.02;    ///< shot noise events per pixel per second (either polarity)
+  double leak_hz = 0.02;          ///< leak ON events per pixel per second (v2e's reference drift)
+  double shot_noise_hz = 0.01;    ///< shot noise events per pixel per second (either polarity)
   double log_eps = 0.001;         ///< L = ln(eps + I), intensity I in [0, 1]
   std::uint64_t seed = 1;         ///< fixed pattern and noise seed
 
   /// Daylight / artificial light preset.
   static EventCameraConfig day() noexcept { return {}; }
-  /// Night preset: noisier thresholds, more leak and much more shot noise.
+  /// Night preset: noisier thresholds, more leak and ten times the shot noise (0.1 Hz per
+  /// pixel is already 0.09 Mev/s on the IMX636, several percent of a 100,000-event window).
   static EventCameraConfig night() noexcept {
     EventCameraConfig c;
     c.c_sigma = 0.05;
-    c.leak_hz = 0.5;
-    c.shot_noise_hz = 1.0;
+    c.leak_hz = 0.05;
+    c.shot_noise_hz = 0.1;
     return c;
   }
 };

@@ -96,6 +96,8 @@ class Simulator {
   const EventCamera* event_camera() const noexcept { return event_cam_ ? &*event_cam_ : nullptr; }
   /// Counters.
   const SimStats& stats() const noexcept { return stats_; }
+  /// The conventional camera's exposure gain (linear intensity multiplier).
+  float gray_gain() const noexcept { return gray_gain_; }
   /// The camera pose in the world now.
   Pose2 camera_pose() const noexcept { return robot_.truth() * config_.camera.T_base_camera(); }
 
