@@ -6,7 +6,25 @@
 namespace evtr::sim {
 
 ScriptedOperator::ScriptedOperator(const Route& route, const OperatorConfig& config)
-    : route_(route), config_(config), leg_from_(route.start.t()) {}
+    : route_(route), config_(config), leg_from_(route.start.t()) {
+  // Walk the route backwards: after a drive step the robot keeps going without stopping when
+  // the next step is a drive step in nearly the same direction.
+  const std::size_t n = route_.steps.size();
+  beyond_m_.assign(n, 0.0);
+  std::vector<Eigen::Vector2d> from(n);
+  Eigen::Vector2d at = route_.start.t();
+  for (std::size_t i = 0; i < n; ++i) {
+    from[i] = at;
+    if (!route_.steps[i].is_turn) at = route_.steps[i].point;
+  }
+  for (std::size_t i = n; i-- > 0;) {
+    if (route_.steps[i].is_turn || i + 1 >= n || route_.steps[i + 1].is_turn) continue;
+    const Eigen::Vector2d a = route_.steps[i].point - from[i], b = route_.steps[i + 1].point - route_.steps[i].point;
+    if (a.norm() < 1e-9 || b.norm() < 1e-9) continue;
+    const double turn = std::fabs(wrap_angle(std::atan2(b.y(), b.x()) - std::atan2(a.y(), a.x())));
+    if (turn < config_.align_rad) beyond_m_[i] = b.norm() + beyond_m_[i + 1];
+  }
+}
 
 double ScriptedOperator::turn_command(double remaining) const noexcept {
   const double mag = std::min(route_.turn_radps, std::sqrt(2.0 * config_.turn_decel_radps2 * std::fabs(remaining)) + 0.02);
@@ -66,7 +84,7 @@ VelocityCommand ScriptedOperator::update(const Pose2& pose) noexcept {
     const Eigen::Vector2d to = target - pose.t();
     const double alpha = wrap_angle(std::atan2(to.y(), to.x()) - pose.yaw_rad);
     const double speed = st.speed_mps > 0 ? st.speed_mps : route_.speed_mps;
-    double v = std::min(speed, std::sqrt(2.0 * config_.decel_mps2 * remaining) + 0.03);
+    double v = std::min(speed, std::sqrt(2.0 * config_.decel_mps2 * (remaining + beyond_m_[step_])) + 0.03);
     v *= std::max(0.2, std::cos(alpha));
     const double dist = std::max(0.05, to.norm());
     const double w = std::clamp(2.0 * v * std::sin(alpha) / dist, -route_.turn_radps, route_.turn_radps);

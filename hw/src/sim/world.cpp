@@ -177,8 +177,8 @@ std::vector<Surface> builtin_surfaces(const std::vector<TextureSpec>& tex) {
   };
   //        name     texture           long   yaw    yawsig  left    right   sigma   noise
   return {
-      Surface{"carpet", tid("carpet"), 0.010, 0.060, 0.020, 0.004, -0.004, 0.004, 0.010},
-      Surface{"tile", tid("tile"), 0.004, 0.030, 0.012, -0.002, 0.002, 0.003, 0.006},
+      Surface{"carpet", tid("carpet"), 0.010, 0.060, 0.020, 0.004, -0.004, 0.006, 0.010},
+      Surface{"tile", tid("tile"), 0.004, 0.030, 0.012, -0.002, 0.002, 0.0045, 0.006},
       Surface{"paving", tid("paving"), 0.006, 0.040, 0.015, 0.003, -0.002, 0.003, 0.008},
       Surface{"grass", tid("grass"), 0.030, 0.120, 0.040, 0.008, -0.006, 0.006, 0.020},
   };

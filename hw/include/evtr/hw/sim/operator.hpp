@@ -3,6 +3,7 @@
 /// (straight legs by pure pursuit, slowing to stop at each waypoint, turning in place).
 
 #include <cstddef>
+#include <vector>
 
 #include "evtr/common/pose.hpp"
 #include "evtr/control/robot_base.hpp"
@@ -21,7 +22,9 @@ struct OperatorConfig {
 };
 
 /// Follows a route step by step from poses given in the route's frame (ground truth during
-/// teach; odometry for an odometry-only repeat). Single-threaded.
+/// teach; odometry for an odometry-only repeat). It stops only where it must (before a turn, a
+/// sharp heading change, or the end), so a dense path of waypoints is driven smoothly.
+/// Single-threaded.
 class ScriptedOperator {
  public:
   /// Drives `route` (copied).
@@ -44,6 +47,7 @@ class ScriptedOperator {
 
   Route route_;
   OperatorConfig config_;
+  std::vector<double> beyond_m_;  // per step: distance driven after it before the next stop
   std::size_t step_ = 0;
   Phase phase_ = Phase::start;
   Eigen::Vector2d leg_from_{0, 0};
