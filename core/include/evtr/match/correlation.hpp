@@ -82,18 +82,21 @@ class ConcatenatedCorrelator {
 };
 
 /// The row spectra of one teach frame, computed once per map node and reused for every match.
-/// Immutable after FastCorrelator::prepare(); may be shared read-only across threads.
+/// Rows are transformed in pairs (row p as real part, row p + ceil(h/2) as imaginary part; see
+/// FastCorrelator). Immutable after FastCorrelator::prepare(); may be shared read-only across threads.
 struct TeachSpectrum {
   int width = 0;          ///< frame width the spectrum was made for
   int height = 0;         ///< frame height
   double energy = 0.0;    ///< sum of squared values, for the normalised score
-  std::vector<float> re;  ///< height * bins (padded), real parts, row-major
+  std::vector<float> re;  ///< ceil(height / 2) row pairs * L bins (padded to whole vectors), real parts, pair-major
   std::vector<float> im;  ///< same layout, imaginary parts
 };
 
 /// The default: because only horizontal shifts are searched, P_j is the inverse 1D FFT (length
-/// L >= 1.5 w + 1) of sum_r FFT(R_r) * conj(FFT(T_j,r)). Teach spectra are cached by the caller;
-/// a match costs h forward row FFTs, S*h*(L/2+1) complex multiply-adds and S inverse FFTs.
+/// L >= 1.5 w + 1) of sum_r FFT(R_r) * conj(FFT(T_j,r)). Rows are packed in pairs as the real and
+/// imaginary parts of complex rows, whose correlation's real part is the sum of both rows'.
+/// Teach spectra are cached by the caller; a match costs ceil(h/2) forward complex FFTs,
+/// S*ceil(h/2)*L complex multiply-adds and S inverse FFTs.
 /// Plans and buffers are made in the constructor; correlate() does not allocate once `out` has
 /// capacity. Single-threaded; not thread-safe (one per matcher thread).
 class FastCorrelator {
