@@ -198,6 +198,27 @@ TEST_F(WriterTest, LongTimeGapsSurviveEvt3) {
   EXPECT_EQ(late_back.events, late);
 }
 
+// Random gaps around every boundary of the EVT3 time encoding.
+TEST_F(WriterTest, RandomTimeGapsSurviveEvt3AndCsv) {
+  const TimeUs gaps[] = {0, 1, 4095, 4096, 4097, 255 * 4096, 256 * 4096, 2048 * 4096,
+                         (TimeUs{1} << 24) - 1, TimeUs{1} << 24, (TimeUs{1} << 24) + 1,
+                         3 * (TimeUs{1} << 23), TimeUs{1} << 31, (TimeUs{1} << 32) + 12345};
+  std::mt19937 rng(99);
+  std::vector<Event> events;
+  TimeUs t = static_cast<TimeUs>(rng() % 100'000'000);
+  // About 5e8 us per gap on average: 1000 events stay inside the writer's 2^40 us.
+  for (int i = 0; i < 1000; ++i) {
+    t += gaps[rng() % std::size(gaps)];
+    events.push_back(ev(t, static_cast<int>(rng() % 1280), static_cast<int>(rng() % 720),
+                        static_cast<int>(rng() & 1)));
+  }
+  for (const char* file : {"g.raw", "g.csv"}) {
+    const auto back = round_trip(file, events);
+    ASSERT_FALSE(back.error) << back.error->message;
+    EXPECT_TRUE(back.events == events) << file;
+  }
+}
+
 // DAT keeps 32-bit time: lossless while the first t < 2^32 us and every gap < 2^31 us.
 TEST_F(WriterTest, DatUnwrapsAcrossManyWraps) {
   std::vector<Event> events;
