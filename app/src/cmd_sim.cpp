@@ -193,21 +193,24 @@ int run_record(const RecordCliOptions& o) {
 
 struct BenchSimOptions {
   std::vector<std::string> worlds{"smoke", "indoor-1"};
+  std::vector<int> threads{1, 2};
   double seconds = 60.0;
   std::uint64_t seed = 1;
   CameraOptions camera;
 };
 
 int run_bench_sim(const BenchSimOptions& o) {
-  std::printf("%-10s %8s %8s %9s %9s %9s %9s %8s %9s\n", "world", "sim s", "wall s", "speed", "Mev/s", "render Hz",
-              "frames/s", "gray/s", "window ms");
-  for (const auto& name : o.worlds) {
+  std::printf("%-10s %7s %8s %8s %9s %9s %9s %9s %8s %9s\n", "world", "threads", "sim s", "wall s", "speed", "Mev/s",
+              "render Hz", "frames/s", "gray/s", "window ms");
+  for (const auto& name : o.worlds)
+  for (const int threads : o.threads) {
     auto world = load_named_world(name);
     if (!world) return report(world.error());
     if (world->routes.empty()) return report(Error{ErrorCode::invalid_argument, name + ": no routes"});
     const sim::Route& route = world->routes.front();
     sim::SimConfig cfg;
     cfg.seed = o.seed;
+    cfg.threads = threads;
     o.camera.apply(cfg);
     const auto wall0 = std::chrono::steady_clock::now();
     auto made = sim::Simulator::make(*world, cfg, route.start);
@@ -237,7 +240,7 @@ int run_bench_sim(const BenchSimOptions& o) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     const double sim_s = to_seconds(s.now_us());
     const double mevs = 1e-6 * static_cast<double>(events) / sim_s;
-    std::printf("%-10s %8.1f %8.2f %8.2fx %9.2f %9.0f %9.0f %8.1f %9.1f\n", world->name.c_str(), sim_s, wall, sim_s / wall,
+    std::printf("%-10s %7d %8.1f %8.2f %8.2fx %9.2f %9.0f %9.0f %8.1f %9.1f\n", world->name.c_str(), threads, sim_s, wall, sim_s / wall,
                 mevs, static_cast<double>(s.stats().renders) / sim_s, static_cast<double>(frames) / sim_s,
                 static_cast<double>(gray) / sim_s, mevs > 0 ? 100'000.0 / (mevs * 1e6) * 1e3 : 0.0);
     std::fflush(stdout);
@@ -283,6 +286,7 @@ void register_bench_sim(CLI::App& bench, Registry& registry) {
   auto* cmd = bench.add_subcommand("sim", "Simulator speed: simulated seconds per wall second (events, framing, gray frames on)");
   cmd->add_option("--world", bo->worlds, "Worlds to run (default: smoke indoor-1)");
   cmd->add_option("--seconds", bo->seconds, "Simulated seconds per world at most")->capture_default_str();
+  cmd->add_option("--threads", bo->threads, "Thread counts to compare (1 and/or 2; default: 1 2)");
   cmd->add_option("--seed", bo->seed, "Seed")->capture_default_str();
   bo->camera.add(cmd);
   cmd->callback([bo, &registry] { registry.action = [bo] { return run_bench_sim(*bo); }; });

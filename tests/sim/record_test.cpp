@@ -109,6 +109,13 @@ TEST(Record, SameSeedGivesByteIdenticalDatasets) {
   for (const char* f : {"events.raw", "odometry.csv", "groundtruth.csv", "frames.csv", "world.yaml", "params.yaml", "summary.yaml"})
     EXPECT_TRUE(fs::exists(a / f)) << f;
 
+  // One thread instead of two: the same bytes (the halves write disjoint data).
+  SimConfig one = cfg;
+  one.threads = cfg.threads == 1 ? 2 : 1;
+  ASSERT_TRUE(record_route(w, w.routes[0], one, ro, c).has_value());
+  EXPECT_TRUE(slurp(a / "events.raw") == slurp(c / "events.raw"));
+  EXPECT_TRUE(slurp(a / "odometry.csv") == slurp(c / "odometry.csv"));
+
   // Another seed: other noise, other bytes.
   cfg.seed = 8;
   ASSERT_TRUE(record_route(w, w.routes[0], cfg, ro, c).has_value());

@@ -41,7 +41,7 @@ Result<EventCamera> EventCamera::make(Geometry sensor, int render_width, int ren
     cam.cm_[i] = static_cast<float>(std::max(config.c_min, config.c_neg + config.c_sigma * fpn.normal()));
   }
   cam.noise_rng_ = Rng(hash_mix(config.seed, 0x5407));
-  cam.scratch_.reserve(1 << 16);
+  for (auto& pt : cam.parts_) pt.scratch.reserve(1 << 16);
   cam.counts_.reserve(1 << 16);
   return cam;
 }
@@ -73,14 +73,14 @@ void EventCamera::reset(std::span<const float> linear, TimeUs t_us) noexcept {
   next_leak_s_ = to_seconds(t_us) + (config_.leak_hz > 0 ? noise_rng_.exponential() / (config_.leak_hz * static_cast<double>(ref_.size())) : 1e30);
 }
 
-bool EventCamera::emit(std::size_t i, TimeUs t, bool on) noexcept {
+bool EventCamera::emit(std::size_t i, TimeUs t, bool on, Part& pt) noexcept {
   const std::size_t p = i / kk_, s = i % kk_;
   const auto k = static_cast<std::size_t>(k_);
   return emit_at(i, static_cast<std::uint32_t>((p % static_cast<std::size_t>(w_)) * k + s % k),
-                 static_cast<std::uint32_t>((p / static_cast<std::size_t>(w_)) * k + s / k), t, on);
+                 static_cast<std::uint32_t>((p / static_cast<std::size_t>(w_)) * k + s / k), t, on, pt);
 }
 
-void EventCamera::process_block(std::size_t p, float l0, float l1, TimeUs t0, TimeUs dt) noexcept {
+void EventCamera::process_block(std::size_t p, float l0, float l1, TimeUs t0, TimeUs dt, Part& pt) noexcept {
   const float dl = l1 - l0;
   const double inv = dl != 0.0f ? static_cast<double>(dt) / static_cast<double>(dl) : 0.0;
   const auto k = static_cast<std::uint32_t>(k_);
@@ -97,14 +97,14 @@ void EventCamera::process_block(std::size_t p, float l0, float l1, TimeUs t0, Ti
         while (l1 >= ref + c) {
           ref += c;
           const double off = std::clamp(static_cast<double>(ref - l0) * inv, 1.0, dtd);
-          if (emit_at(i, x0 + sx, y0 + sy, t0 + static_cast<TimeUs>(off + 0.5), true)) ++stats_.signal;
+          if (emit_at(i, x0 + sx, y0 + sy, t0 + static_cast<TimeUs>(off + 0.5), true, pt)) ++pt.signal;
         }
       } else if (dl < 0.0f) {
         const float c = cm_[i];
         while (l1 <= ref - c) {
           ref -= c;
           const double off = std::clamp(static_cast<double>(ref - l0) * inv, 1.0, dtd);
-          if (emit_at(i, x0 + sx, y0 + sy, t0 + static_cast<TimeUs>(off + 0.5), false)) ++stats_.signal;
+          if (emit_at(i, x0 + sx, y0 + sy, t0 + static_cast<TimeUs>(off + 0.5), false, pt)) ++pt.signal;
         }
       }
       ref_[i] = ref;
@@ -115,7 +115,7 @@ void EventCamera::process_block(std::size_t p, float l0, float l1, TimeUs t0, Ti
   hi_[p] = hi;
 }
 
-void EventCamera::add_noise(TimeUs t0, TimeUs t1) noexcept {
+void EventCamera::add_noise(TimeUs t0, TimeUs t1, Part& pt) noexcept {
   const double end_s = to_seconds(t1);
   const auto ns = static_cast<std::uint32_t>(ref_.size());
   const auto sw = static_cast<std::uint32_t>(sensor_.width);
@@ -126,7 +126,7 @@ void EventCamera::add_noise(TimeUs t0, TimeUs t1) noexcept {
       const TimeUs t = std::clamp<TimeUs>(static_cast<TimeUs>(std::ceil(next_s * 1e6)), t0 + 1, t1);
       const std::uint32_t pix = noise_rng_.below(ns);
       const bool on = leak ? true : (noise_rng_.next() >> 63) != 0;
-      if (emit(block_major(pix % sw, pix / sw), t, on)) ++stats_.noise;
+      if (emit(block_major(pix % sw, pix / sw), t, on, pt)) ++pt.noise;
       next_s += noise_rng_.exponential() / total;
     }
   };
@@ -134,37 +134,68 @@ void EventCamera::add_noise(TimeUs t0, TimeUs t1) noexcept {
   draw(next_leak_s_, config_.leak_hz, true);
 }
 
-void EventCamera::step(std::span<const float> linear, TimeUs t_us, std::vector<Event>& out) {
+void EventCamera::detect(std::span<const float> linear, TimeUs t_us, int c0, int c1, int part) noexcept {
   const TimeUs t0 = t_us_;
   const TimeUs dt = t_us - t0;
   if (dt <= 0) return;
+  Part& pt = parts_[static_cast<std::size_t>(part)];
+  pt.scratch.clear();
   const auto eps = static_cast<float>(config_.log_eps);
-  const std::size_t n = l_prev_.size();
-  float* __restrict ln = l_new_.data();
-  const float* __restrict lin = linear.data();
-  for (std::size_t p = 0; p < n; ++p) ln[p] = fast_ln(eps + std::max(0.0f, lin[p]));
-  scratch_.clear();
-  for (std::size_t p = 0; p < n; ++p) {
-    const float l1 = ln[p];
-    if (l1 > hi_[p] || l1 < lo_[p]) process_block(p, l_prev_[p], l1, t0, dt);
+  const auto n = static_cast<std::size_t>(c1 - c0);
+  float* __restrict ln = l_new_.data() + static_cast<std::size_t>(c0);  // this part's columns of the row
+  for (int y = 0; y < h_; ++y) {
+    const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(w_);
+    const float* __restrict lin = linear.data() + row + static_cast<std::size_t>(c0);
+    float* __restrict lrow = ln + row;
+    for (std::size_t i = 0; i < n; ++i) lrow[i] = fast_ln(eps + std::max(0.0f, lin[i]));
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t p = row + static_cast<std::size_t>(c0) + i;
+      const float l1 = lrow[i];
+      if (l1 > hi_[p] || l1 < lo_[p]) process_block(p, l_prev_[p], l1, t0, dt, pt);
+      l_prev_[p] = l1;
+    }
   }
-  std::swap(l_prev_, l_new_);
-  add_noise(t0, t_us);
-  t_us_ = t_us;
+}
 
-  // Counting sort by timestamp: O(events + dt), stable, so equal times keep pixel order.
+void EventCamera::finish(TimeUs t_us, std::vector<Event>& out) {
+  const TimeUs t0 = t_us_;
+  const TimeUs dt = t_us - t0;
+  if (dt <= 0) return;
+  Part& noise = parts_[2];
+  noise.scratch.clear();
+  add_noise(t0, t_us, noise);
+  t_us_ = t_us;
+  for (Part& pt : parts_) {
+    stats_.signal += pt.signal;
+    stats_.noise += pt.noise;
+    stats_.refractory_dropped += pt.dropped;
+    pt.signal = pt.noise = pt.dropped = 0;
+  }
+
+  // Counting sort by timestamp: O(events + dt), stable, so equal times keep the order of the
+  // parts (left columns, right columns, noise) and, within a part, pixel order.
   const auto buckets = static_cast<std::size_t>(dt) + 1;
   counts_.assign(buckets + 1, 0u);
-  for (const Event& e : scratch_) ++counts_[static_cast<std::size_t>(e.t_us - t0)];
+  std::size_t total = 0;
+  for (const Part& pt : parts_) {
+    for (const Event& e : pt.scratch) ++counts_[static_cast<std::size_t>(e.t_us - t0)];
+    total += pt.scratch.size();
+  }
   std::uint32_t sum = 0;
   for (auto& c : counts_) {
     const std::uint32_t v = c;
     c = sum;
     sum += v;
   }
-  if (sorted_.size() < scratch_.size()) sorted_.resize(scratch_.size());
-  for (const Event& e : scratch_) sorted_[counts_[static_cast<std::size_t>(e.t_us - t0)]++] = e;
-  out.insert(out.end(), sorted_.begin(), sorted_.begin() + static_cast<std::ptrdiff_t>(scratch_.size()));
+  if (sorted_.size() < total) sorted_.resize(total);
+  for (const Part& pt : parts_)
+    for (const Event& e : pt.scratch) sorted_[counts_[static_cast<std::size_t>(e.t_us - t0)]++] = e;
+  out.insert(out.end(), sorted_.begin(), sorted_.begin() + static_cast<std::ptrdiff_t>(total));
+}
+
+void EventCamera::step(std::span<const float> linear, TimeUs t_us, std::vector<Event>& out) {
+  detect(linear, t_us, 0, w_, 0);
+  finish(t_us, out);
 }
 
 }  // namespace evtr::sim

@@ -21,6 +21,8 @@ Result<Renderer> Renderer::make(const Scene& scene, const PinholeConfig& config)
   if (config.height_m < 0.05) return fail(ErrorCode::invalid_argument, "camera: height_m must be >= 0.05");
   if (scene.world().ceiling_m > 0 && config.height_m >= scene.world().ceiling_m)
     return fail(ErrorCode::invalid_argument, "camera: height_m must be below the ceiling");
+  if (scene.world().surfaces.size() > kMaxSurfaces)
+    return fail(ErrorCode::invalid_argument, "renderer: at most " + std::to_string(kMaxSurfaces) + " floor surfaces");
   Renderer r;
   r.scene_ = &scene;
   r.config_ = config;
@@ -57,12 +59,18 @@ Result<Renderer> Renderer::make(const Scene& scene, const PinholeConfig& config)
   r.cover_top_.assign(W, 0);
   r.cover_bot_.assign(W, -1);
   r.min_depth_.assign(W, 1e3f);
-  r.stamp_.assign(scene.primitives().size(), 0);
+  for (auto& st : r.stamp_) st.assign(scene.primitives().size(), 0);
   return r;
 }
 
 void Renderer::render(const Pose2& T_world_camera, std::span<float> out) noexcept {
+  render_columns(T_world_camera, out, 0, config_.width, 0);
+}
+
+void Renderer::render_columns(const Pose2& T_world_camera, std::span<float> out, int c0, int c1, int part) noexcept {
   const Scene& scene = *scene_;
+  std::vector<std::uint32_t>& stamp = stamp_[static_cast<std::size_t>(part)];
+  std::uint32_t& ray_id = ray_id_[static_cast<std::size_t>(part)];
   const World& world = scene.world();
   const int W = config_.width, H = config_.height;
   const double h = config_.height_m;
@@ -74,15 +82,15 @@ void Renderer::render(const Pose2& T_world_camera, std::span<float> out) noexcep
   const float bottom_floor_depth = row_depth_[static_cast<std::size_t>(H - 1)];
 
   // Pass 1: one ray per column.
-  for (int c = 0; c < W; ++c) {
+  for (int c = c0; c < c1; ++c) {
     const auto cu = static_cast<std::size_t>(c);
     const Eigen::Vector2d dir = fwd + xn_[cu] * right;
-    if (++ray_id_ == 0) {
-      std::fill(stamp_.begin(), stamp_.end(), 0u);
-      ray_id_ = 1;
+    if (++ray_id == 0) {
+      std::fill(stamp.begin(), stamp.end(), 0u);
+      ray_id = 1;
     }
     std::span<Hit> hits(hits_.data() + cu * kMaxHits, kMaxHits);
-    std::size_t n = scene.cast(cam, dir, max_depth, occ, hits, stamp_, ray_id_);
+    std::size_t n = scene.cast(cam, dir, max_depth, occ, hits, stamp, ray_id);
     const auto dyn = scene.distractors();
     for (std::size_t i = 0; i < dyn.size(); ++i) {
       const Primitive& p = dyn[i];
@@ -136,7 +144,7 @@ void Renderer::render(const Pose2& T_world_camera, std::span<float> out) noexcep
     const double z = row_depth_[static_cast<std::size_t>(y)];
     if (z <= 0.0) {  // sky: slightly brighter towards the zenith
       const float v = sky * static_cast<float>(0.92 + 0.08 * (cy_ - y) / cy_);
-      for (int c = 0; c < W; ++c)
+      for (int c = c0; c < c1; ++c)
         if (y < cover_top_[static_cast<std::size_t>(c)] || y > cover_bot_[static_cast<std::size_t>(c)]) row[c] = v;
       continue;
     }
@@ -144,37 +152,50 @@ void Renderer::render(const Pose2& T_world_camera, std::span<float> out) noexcep
     const double zc = std::min(z, max_depth);
     const Eigen::Vector2d p0 = cam + zc * fwd + zc * xn_[0] * right;
     const Eigen::Vector2d dp = (zc / f_) * right;
-    for (int c = 0; c < W; ++c) {
+    // Per row: every surface's mip level is fixed (the depth is), so resolve the levels once;
+    // per pixel in float, relative to the raster origin.
+    const std::size_t ns = std::min<std::size_t>(surfaces.size(), kMaxSurfaces);
+    std::array<const TextureLevel*, kMaxSurfaces> lv_of{};
+    std::array<float, kMaxSurfaces> mean_of{};
+    for (std::size_t si = 0; si < ns; ++si) {
+      const auto tid = static_cast<std::size_t>(is_floor ? surfaces[si].texture : world.ceiling_texture);
+      const BakedTexture& tex = scene.floor_texture(static_cast<int>(tid));
+      lv_of[si] = &tex.levels[floor_level_[tid][static_cast<std::size_t>(y)]];
+      mean_of[si] = tex.mean;
+    }
+    const bool far = z > max_depth;
+    const auto ox = static_cast<float>(origin.x()), oy = static_cast<float>(origin.y());
+    const auto p0x = static_cast<float>(p0.x()), p0y = static_cast<float>(p0.y());
+    const auto dpx = static_cast<float>(dp.x()), dpy = static_cast<float>(dp.y());
+    const auto icell = static_cast<float>(inv_cell);
+    const auto fwf = static_cast<float>(fw), fhf = static_cast<float>(fh);
+    const auto def_s = static_cast<std::size_t>(world.default_surface);
+    for (int c = c0; c < c1; ++c) {
       const auto cu = static_cast<std::size_t>(c);
       if (y >= cover_top_[cu] && y <= cover_bot_[cu]) continue;
-      const Eigen::Vector2d p = p0 + static_cast<double>(c) * dp;
+      const auto cf = static_cast<float>(c);
+      const float px = p0x + cf * dpx, py = p0y + cf * dpy;
       float value;
       if (is_floor) {
-        const double gx = (p.x() - origin.x()) * inv_cell, gy = (p.y() - origin.y()) * inv_cell;
-        std::size_t cell = 0;
-        bool inside = gx >= 0.0 && gy >= 0.0 && gx < fw && gy < fh;
-        if (inside) cell = static_cast<std::size_t>(static_cast<int>(gy)) * static_cast<std::size_t>(fw) + static_cast<std::size_t>(static_cast<int>(gx));
-        const int s = inside ? fsurf[cell] : world.default_surface;
-        const int tid = surfaces[static_cast<std::size_t>(s)].texture;
-        const BakedTexture& tex = scene.floor_texture(tid);
-        const TextureLevel& lv = tex.levels[floor_level_[static_cast<std::size_t>(tid)][static_cast<std::size_t>(y)]];
-        const float a = z > max_depth ? tex.mean
-                                      : sample_bilinear_pow2(lv, static_cast<float>(p.x()) * lv.texels_per_m_u,
-                                                             static_cast<float>(p.y()) * lv.texels_per_m_v);
+        const float gx = (px - ox) * icell, gy = (py - oy) * icell;
+        const bool inside = gx >= 0.0f && gy >= 0.0f && gx < fwf && gy < fhf;
+        const std::size_t cell = inside ? static_cast<std::size_t>(static_cast<int>(gy)) * static_cast<std::size_t>(fw) +
+                                              static_cast<std::size_t>(static_cast<int>(gx))
+                                        : 0;
+        const std::size_t si = inside ? std::min<std::size_t>(fsurf[cell], ns - 1) : def_s;
+        const TextureLevel& lv = *lv_of[si];
+        const float a = far ? mean_of[si] : sample_bilinear_pow2(lv, px * lv.texels_per_m_u, py * lv.texels_per_m_v);
         value = a * (flight && inside ? flight[cell] : default_light);
       } else {
-        const BakedTexture& tex = scene.floor_texture(world.ceiling_texture);
-        const TextureLevel& lv = tex.levels[floor_level_[static_cast<std::size_t>(world.ceiling_texture)][static_cast<std::size_t>(y)]];
-        value = (z > max_depth ? tex.mean
-                               : sample_bilinear_pow2(lv, static_cast<float>(p.x()) * lv.texels_per_m_u,
-                                                      static_cast<float>(p.y()) * lv.texels_per_m_v)) * ambient;
+        const TextureLevel& lv = *lv_of[0];
+        value = (far ? mean_of[0] : sample_bilinear_pow2(lv, px * lv.texels_per_m_u, py * lv.texels_per_m_v)) * ambient;
       }
       row[c] = value;
     }
   }
 
   // Pass 3: vertical surfaces, far to near, each over the rows it spans.
-  for (int c = 0; c < W; ++c) {
+  for (int c = c0; c < c1; ++c) {
     const auto cu = static_cast<std::size_t>(c);
     const Hit* hits = hits_.data() + cu * kMaxHits;
     const Eigen::Vector2d dir = fwd + xn_[cu] * right;

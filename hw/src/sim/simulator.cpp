@@ -16,6 +16,7 @@ EventCameraConfig SimConfig::event_camera_for(const World& world) const noexcept
 Simulator::Simulator(std::unique_ptr<Scene> scene, Renderer renderer, const SimConfig& config, const Pose2& start)
     : scene_(std::move(scene)),
       renderer_(std::move(renderer)),
+      fork_(std::make_unique<ForkJoin2>(config.threads >= 2)),
       config_(config),
       robot_(config.robot, scene_->world().surfaces, config.seed),
       gray_rng_(hash_mix(config.seed, 0x6AA7)) {
@@ -24,7 +25,7 @@ Simulator::Simulator(std::unique_ptr<Scene> scene, Renderer renderer, const SimC
 }
 
 Result<std::unique_ptr<Simulator>> Simulator::make(const World& world, const SimConfig& config, const Pose2& start) {
-  if (config.max_flow_px <= 0 || config.min_step_us < 1 || config.max_step_us < config.min_step_us ||
+  if (config.threads < 1 || config.threads > 2 || config.max_flow_px <= 0 || config.min_step_us < 1 || config.max_step_us < config.min_step_us ||
       config.physics_step_us < 1 || config.gray_rate_hz <= 0 || config.gray_rate_hz > 1000)
     return fail(ErrorCode::invalid_argument, "simulator: step and rate parameters out of range");
   auto scene = Scene::make(world);
@@ -63,8 +64,28 @@ void Simulator::command(const VelocityCommand& cmd) noexcept {
 
 void Simulator::render_now() {
   scene_->update_distractors(to_seconds(now_us_));
-  renderer_.render(camera_pose(), image_);
+  const Pose2 pose = camera_pose();
+  const int w = config_.camera.width;
+  auto job = [&](int part) { renderer_.render_columns(pose, image_, part * w / 2, (part + 1) * w / 2, part); };
+  fork_->run(job);
   ++stats_.renders;
+}
+
+void Simulator::render_and_detect() {
+  scene_->update_distractors(to_seconds(now_us_));
+  const Pose2 pose = camera_pose();
+  const int w = config_.camera.width;
+  // Everything per column: each half renders its columns and detects their crossings.
+  auto job = [&](int part) {
+    const int c0 = part * w / 2, c1 = (part + 1) * w / 2;
+    renderer_.render_columns(pose, image_, c0, c1, part);
+    event_cam_->detect(image_, now_us_, c0, c1, part);
+  };
+  fork_->run(job);
+  ++stats_.renders;
+  const std::size_t before = events_.size();
+  event_cam_->finish(now_us_, events_);
+  stats_.events += events_.size() - before;
 }
 
 void Simulator::step() {
@@ -100,12 +121,8 @@ void Simulator::step() {
     next_odom_us_ = static_cast<TimeUs>(std::llround(static_cast<double>(odom_ticks_ + 1) * 1e6 / config_.robot.odom_rate_hz));
   }
   const bool gray_now = config_.gray && now_us_ >= next_gray_us_;
-  if (event_cam_ || gray_now) render_now();
-  if (event_cam_) {
-    const std::size_t before = events_.size();
-    event_cam_->step(image_, now_us_, events_);
-    stats_.events += events_.size() - before;
-  }
+  if (event_cam_) render_and_detect();
+  else if (gray_now) render_now();
   if (gray_now) {
     GrayFrame f;
     if (!gray_pool_.empty()) {

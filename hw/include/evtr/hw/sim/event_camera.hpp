@@ -79,6 +79,13 @@ class EventCamera {
   /// t_us] to `out` in time order. t_us must be after the previous time.
   void step(std::span<const float> linear, TimeUs t_us, std::vector<Event>& out);
 
+  /// step() in two halves for two threads: detect() the threshold crossings of the render
+  /// columns [c0, c1) into part 0 or 1 (disjoint column ranges may run concurrently), then
+  /// finish() once on one thread: noise, ordering, clock. Same events as step().
+  void detect(std::span<const float> linear, TimeUs t_us, int c0, int c1, int part) noexcept;
+  /// See detect().
+  void finish(TimeUs t_us, std::vector<Event>& out);
+
   /// Sensor geometry.
   Geometry geometry() const noexcept { return sensor_; }
   /// Sensor pixels per render pixel along each axis.
@@ -92,18 +99,23 @@ class EventCamera {
 
  private:
   EventCamera() = default;
-  void process_block(std::size_t p, float l0, float l1, TimeUs t0, TimeUs dt) noexcept;
-  bool emit(std::size_t sensor_index_block_major, TimeUs t, bool on) noexcept;
-  bool emit_at(std::size_t i, std::uint32_t x, std::uint32_t y, TimeUs t, bool on) noexcept {
+  // Per-thread output of a step (parts 0 and 1: columns; part 2: noise).
+  struct Part {
+    std::vector<Event> scratch;
+    std::uint64_t signal = 0, noise = 0, dropped = 0;
+  };
+  void process_block(std::size_t p, float l0, float l1, TimeUs t0, TimeUs dt, Part& pt) noexcept;
+  bool emit(std::size_t sensor_index_block_major, TimeUs t, bool on, Part& pt) noexcept;
+  bool emit_at(std::size_t i, std::uint32_t x, std::uint32_t y, TimeUs t, bool on, Part& pt) noexcept {
     if (t - last_[i] < config_.refractory_us) {
-      ++stats_.refractory_dropped;
+      ++pt.dropped;
       return false;
     }
     last_[i] = t;
-    scratch_.push_back(Event{t, static_cast<std::uint16_t>(x), static_cast<std::uint16_t>(y), static_cast<std::uint8_t>(on ? 1 : 0)});
+    pt.scratch.push_back(Event{t, static_cast<std::uint16_t>(x), static_cast<std::uint16_t>(y), static_cast<std::uint8_t>(on ? 1 : 0)});
     return true;
   }
-  void add_noise(TimeUs t0, TimeUs t1) noexcept;
+  void add_noise(TimeUs t0, TimeUs t1, Part& pt) noexcept;
   std::size_t block_major(std::uint32_t x, std::uint32_t y) const noexcept;
 
   EventCameraConfig config_;
@@ -114,7 +126,7 @@ class EventCamera {
   std::vector<float> l_prev_, l_new_, lo_, hi_;   // per render pixel
   std::vector<float> ref_, cp_, cm_;              // per sensor pixel, block-major
   std::vector<TimeUs> last_;                      // per sensor pixel, last emitted event
-  std::vector<Event> scratch_;                    // this step's events, unsorted
+  Part parts_[3];                                 // this step's events, unsorted
   std::vector<Event> sorted_;                     // this step's events, sorted (grows only)
   std::vector<std::uint32_t> counts_;             // counting sort buckets
   Rng noise_rng_{1};

@@ -2,6 +2,7 @@
 /// The 2.5D ray caster: one horizontal ray per image column against the scene's vertical
 /// surfaces, a textured floor and a ceiling or sky, rendering linear intensity through a pinhole.
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -41,6 +42,10 @@ class Renderer {
   /// row-major). Distractors are drawn where Scene::update_distractors() last put them.
   void render(const Pose2& T_world_camera, std::span<float> out) noexcept;
 
+  /// Renders only the columns [c0, c1) (everything they need is per column); `part` (0 or 1)
+  /// selects the scratch, so two threads may render disjoint column ranges at once.
+  void render_columns(const Pose2& T_world_camera, std::span<float> out, int c0, int c1, int part) noexcept;
+
   /// Upper bound of the image motion (render pixels per second) for a camera moving at
   /// v_fwd / v_left m/s and turning at w rad/s, using the depths of the last render.
   double max_flow_px_per_s(double v_fwd_mps, double v_left_mps, double w_radps) const noexcept;
@@ -53,6 +58,7 @@ class Renderer {
  private:
   Renderer() = default;
   static constexpr std::size_t kMaxHits = 8;
+  static constexpr std::size_t kMaxSurfaces = 32;
   const Scene* scene_ = nullptr;
   PinholeConfig config_;
   double f_ = 1.0, cx_ = 0.0, cy_ = 0.0;
@@ -63,8 +69,8 @@ class Renderer {
   std::vector<std::uint8_t> hit_count_;
   std::vector<int> cover_top_, cover_bot_; // rows hidden behind the nearest grounded hit
   std::vector<float> min_depth_;
-  std::vector<std::uint32_t> stamp_;
-  std::uint32_t ray_id_ = 0;
+  std::vector<std::uint32_t> stamp_[2];   // per part: primitive de-duplication stamps
+  std::uint32_t ray_id_[2] = {0, 0};
 };
 
 }  // namespace evtr::sim

@@ -16,6 +16,7 @@
 #include "evtr/events/event_source.hpp"
 #include "evtr/frames/gray_source.hpp"
 #include "evtr/hw/sim/event_camera.hpp"
+#include "evtr/hw/sim/parallel.hpp"
 #include "evtr/hw/sim/renderer.hpp"
 #include "evtr/hw/sim/robot.hpp"
 #include "evtr/hw/sim/scene.hpp"
@@ -38,6 +39,7 @@ struct SimConfig {
   double gray_noise_dn = 0.0;             ///< its read noise (DN); < 0 = automatic (2 day, 6 night)
   TimeUs physics_step_us = 5'000;         ///< step when no camera needs a render
   RobotConfig robot{};                    ///< the base
+  int threads = 2;                        ///< 1 or 2 threads for rendering and events (same results)
 
   /// The event camera parameters in force for a world.
   EventCameraConfig event_camera_for(const World& world) const noexcept;
@@ -51,7 +53,8 @@ struct SimStats {
   std::uint64_t gray_frames = 0; ///< conventional frames produced
 };
 
-/// The simulation. Single-threaded: the stepping thread owns it and everything it returns.
+/// The simulation. The stepping thread owns it and everything it returns; inside a step, one
+/// helper thread (ForkJoin2) renders and detects events for the right half of the columns.
 class Simulator {
  public:
   /// Builds the scene and cameras and puts the robot at `start` at time 0.
@@ -104,9 +107,11 @@ class Simulator {
  private:
   Simulator(std::unique_ptr<Scene> scene, Renderer renderer, const SimConfig& config, const Pose2& start);
   void render_now();
+  void render_and_detect();
 
   std::unique_ptr<Scene> scene_;
   Renderer renderer_;
+  std::unique_ptr<ForkJoin2> fork_;
   SimConfig config_;
   SimRobot robot_;
   std::optional<EventCamera> event_cam_;
