@@ -3,6 +3,7 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <thread>
 
 #include "alloc_counter.hpp"
 #include "evtr/match/matcher.hpp"
@@ -203,6 +204,32 @@ TEST(Matcher, FastCorrelatorDoesNotAllocate) {
   const std::size_t before = test::allocations();
   for (int i = 0; i < 10; ++i) fast.correlate(repeat, ptrs, out);
   EXPECT_EQ(test::allocations() - before, 0u);
+}
+
+TEST(Matcher, PrepareRunsBesideMatch) {
+  // The teach recorder prepares nodes on its own thread while the matcher thread matches.
+  Matcher m = make_matcher(CorrelationMethod::fast, 320, 180, 3);
+  std::vector<BinaryFrame> frames;
+  for (std::uint32_t k = 0; k < 8; ++k) frames.push_back(test::random_binary(320, 180, 0.15, k));
+  std::vector<PreparedTeach> reference;
+  for (const auto& f : frames) reference.push_back(*m.prepare(f.view()));
+  std::vector<PreparedTeach> concurrent(frames.size());
+  std::thread preparer([&] {
+    for (int round = 0; round < 20; ++round)
+      for (std::size_t k = 0; k < frames.size(); ++k) concurrent[k] = *m.prepare(frames[k].view());
+  });
+  const auto ptrs = test::pointers(reference, 3);
+  std::vector<CandidateMatch> out, first;
+  ASSERT_TRUE(m.match(frames[0].view(), ptrs, first).has_value());
+  for (int i = 0; i < 2000; ++i) {
+    ASSERT_TRUE(m.match(frames[0].view(), ptrs, out).has_value());
+    ASSERT_EQ(out[1].rho, first[1].rho);
+  }
+  preparer.join();
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    EXPECT_EQ(concurrent[k].spectrum.re, reference[k].spectrum.re);
+    EXPECT_EQ(concurrent[k].spectrum.im, reference[k].spectrum.im);
+  }
 }
 
 TEST(Matcher, MovedMatcherStillWorks) {

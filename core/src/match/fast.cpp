@@ -8,10 +8,11 @@
 // row is zero), the complex correlation sum_x z_p(x + d) conj(u_p(x)) has as its real part the
 // sum of the two rows' correlations. So
 //   P_j(d) = Re IFFT_L( sum_p FFT_L(z_p) . conj(FFT_L(u_p)) )(d mod L) / L:
-// H complex FFTs instead of h real ones (FFTW's complex codelets are SIMD, its split real ones
-// are not: about 5x faster here), and all L bins of H pairs instead of L/2+1 bins of h rows (the
-// same count, without padding to whole vectors twice). A match costs H forward complex FFTs of
-// the repeat rows, S H L complex multiply-adds and S inverse FFTs.
+// H complex FFTs instead of h real ones (FFTW's complex codelets are SIMD, its split-format real
+// ones are not: about 5x faster at L = 64), and H L bins per candidate instead of h (L/2 + 1):
+// the same work, but L = 64 bins fill whole vectors where L/2 + 1 = 33 left 7 of 40 lanes idle.
+// A match costs H forward complex FFTs of the repeat rows, S H L complex multiply-adds and S
+// inverse FFTs.
 //
 // Spectra are split re/im, one row of L bins (padded with zeros to whole 8-float vectors) per row
 // pair, so the multiply-add over rows runs on whole vectors with a block of bins in registers.
@@ -81,8 +82,9 @@ constexpr BlockFn kBlocks[kMaxBlock + 1] = {nullptr,
                                            multiply_add_block<5>,
                                            multiply_add_block<6>};
 
-// Row pairs per pass over the candidates: the repeat spectrum's block (re and im) then stays in
-// L1 while every candidate's rows stream past it, instead of both coming from L2 per candidate.
+// Bytes of repeat spectrum (re and im) per pass over the candidates: the block stays in L1 while
+// every candidate's rows stream past it, instead of both coming from further out per candidate.
+// A few percent at 40 x 180 (everything fits L2); more when the spectra do not fit L2.
 constexpr std::size_t kL1Bytes = 16 * 1024;
 
 }  // namespace

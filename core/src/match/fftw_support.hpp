@@ -30,6 +30,7 @@ unsigned plan_flags(std::size_t points) noexcept;
 class FftwBuffer {
  public:
   FftwBuffer() = default;
+  /// n zeroed floats; throws std::bad_alloc when memory runs out (constructors only).
   explicit FftwBuffer(std::size_t n);
   ~FftwBuffer();
   FftwBuffer(FftwBuffer&& o) noexcept : p_(o.p_), n_(o.n_) { o.p_ = nullptr; o.n_ = 0; }
@@ -37,10 +38,15 @@ class FftwBuffer {
   FftwBuffer(const FftwBuffer&) = delete;
   FftwBuffer& operator=(const FftwBuffer&) = delete;
 
+  /// The floats.
   float* data() noexcept { return p_; }
+  /// The floats, read-only.
   const float* data() const noexcept { return p_; }
+  /// Number of floats.
   std::size_t size() const noexcept { return n_; }
+  /// The same memory as interleaved complex numbers (size() / 2 of them).
   fftwf_complex* complex() noexcept { return reinterpret_cast<fftwf_complex*>(p_); }
+  /// Sets every float to zero (after planning with FFTW_MEASURE, which scribbles on the arrays).
   void zero() noexcept;
 
  private:
@@ -59,7 +65,9 @@ class FftwPlan {
   FftwPlan(const FftwPlan&) = delete;
   FftwPlan& operator=(const FftwPlan&) = delete;
 
+  /// The plan, for fftwf_execute*.
   fftwf_plan get() const noexcept { return p_; }
+  /// False when FFTW could not plan.
   explicit operator bool() const noexcept { return p_ != nullptr; }
 
  private:

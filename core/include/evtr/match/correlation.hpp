@@ -107,7 +107,8 @@ class FastCorrelator {
   FastCorrelator(const FastCorrelator&) = delete;
   FastCorrelator& operator=(const FastCorrelator&) = delete;
 
-  /// The row spectra of a teach frame (width x height).
+  /// The row spectra of a teach frame (width x height). Thread-safe: may run on other threads
+  /// while this correlator correlates (it uses its own buffers and FFTW's new-array execution).
   TeachSpectrum prepare(const FloatImage& teach) const;
 
   /// Correlates against cached spectra (at most max_candidates). noexcept: hot path.

@@ -49,7 +49,8 @@ class Matcher {
   Matcher& operator=(Matcher&&) noexcept;
   ~Matcher();
 
-  /// Compresses a teach frame and caches its spectrum; done once per map node.
+  /// Compresses a teach frame and caches its spectrum; done once per map node. Thread-safe: may
+  /// run on another thread (e.g. the teach recorder's) while this matcher matches.
   Result<PreparedTeach> prepare(FrameView teach) const;
 
   /// Matches a repeat frame against prepared candidates; fills `out` (one per candidate) and,
