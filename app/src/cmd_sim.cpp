@@ -119,7 +119,7 @@ int run_render(const RenderOptions& o) {
   if (!binning) return report(binning.error());
   auto framer = CountWindowFramer::make(*binning, o.n_events, std::min<std::size_t>(1000, o.n_events));
   if (!framer) return report(framer.error());
-  s.command({o.v_mps, o.w_radps});
+  s.set_velocity({o.v_mps, o.w_radps});
   TimeUs first_t = -1;
   while (!framer->frame_ready() && s.now_us() < 5'000'000 && !s.collided()) {
     s.advance_to(s.now_us() + 5'000);

@@ -36,6 +36,12 @@ void SimRobot::set_command(const VelocityCommand& cmd) noexcept {
   cmd_.w_radps = std::clamp(std::isfinite(cmd.w_radps) ? cmd.w_radps : 0.0, -l.w_max_radps, l.w_max_radps);
 }
 
+void SimRobot::set_velocity(const VelocityCommand& vel) noexcept {
+  set_command(vel);
+  v_ = cmd_.v_mps;
+  w_ = cmd_.w_radps;
+}
+
 void SimRobot::halt() noexcept {
   cmd_ = {};
   v_ = w_ = v_true_ = w_true_ = 0.0;

@@ -156,7 +156,7 @@ std::vector<TextureSpec> builtin_textures() {
       t("facade", TextureKind::facade, 0.62, 0.20, 3.0, 0.5, 14),
       t("bark", TextureKind::bark, 0.30, 0.60, 1.0, 0.03, 15),
       t("foliage", TextureKind::foliage, 0.28, 0.80, 1.0, 0.12, 16),
-      t("carpet", TextureKind::carpet, 0.30, 0.30, 1.0, 0.03, 17),
+      t("carpet", TextureKind::carpet, 0.30, 0.45, 1.0, 0.03, 17),
       t("tile", TextureKind::tile, 0.65, 0.30, 0.6, 0.05, 18),
       t("paving", TextureKind::paving, 0.50, 0.35, 0.4, 0.05, 19),
       t("grass", TextureKind::grass, 0.25, 0.55, 1.0, 0.05, 20),

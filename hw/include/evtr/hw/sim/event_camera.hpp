@@ -23,8 +23,8 @@ namespace evtr::sim {
 
 /// Parameters of the event camera model (log units are natural-log intensity).
 struct EventCameraConfig {
-  double c_pos = 0.25;            ///< mean ON threshold
-  double c_neg = 0.25;            ///< mean OFF threshold
+  double c_pos = 0.2;             ///< mean ON threshold (v2e's default)
+  double c_neg = 0.2;             ///< mean OFF threshold
   double c_sigma = 0.03;          ///< per-pixel fixed-pattern standard deviation of each threshold
   double c_min = 0.01;            ///< thresholds are clamped to at least this
   TimeUs refractory_us = 100;     ///< a pixel fires at most once in this time (events inside are dropped)

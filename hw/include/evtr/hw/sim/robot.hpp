@@ -38,6 +38,9 @@ class SimRobot {
   void advance(double dt_s, int surface) noexcept;
   /// Integrates the odometry from the encoder counts since the last tick (noise per tick).
   void odometry_tick(TimeUs t_us, int surface) noexcept;
+  /// Sets the current velocity (and command) at once, bypassing the ramps: starts a tool or
+  /// test already moving.
+  void set_velocity(const VelocityCommand& vel) noexcept;
   /// Stops dead (after a collision).
   void halt() noexcept;
 

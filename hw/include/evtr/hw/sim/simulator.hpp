@@ -62,6 +62,10 @@ class Simulator {
 
   /// Sets the velocity command (clamped to the robot's limits) from now on.
   void command(const VelocityCommand& cmd) noexcept;
+  /// Sets the robot's velocity at once (no acceleration ramp), e.g. to start a tool moving.
+  void set_velocity(const VelocityCommand& vel) noexcept {
+    if (!collided_) robot_.set_velocity(vel);
+  }
   /// Steps the clock up to t_us (no-op when t_us is not in the future).
   void advance_to(TimeUs t_us);
   /// Steps one adaptive step (at most max_step_us).
