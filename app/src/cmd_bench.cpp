@@ -16,6 +16,7 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "commands.hpp"
@@ -74,7 +75,7 @@ std::vector<BinaryFrame> make_frames(const CorrelationOptions& o) {
 struct Config {
   std::string name;
   std::string description;
-  std::function<void()> search;  // one full search: repeat frame -> offsets and scores of all candidates
+  std::function<Result<void>()> search;  // one full search: repeat frame -> offsets and scores of all candidates
 };
 
 // A full search through the Matcher (value mapping, compression, correlation, peaks, scores).
@@ -97,9 +98,10 @@ Result<Config> matcher_config(std::string name, std::string description, Correla
   auto shared_matcher = std::make_shared<Matcher>(std::move(*matcher));
   auto out = std::make_shared<std::vector<CandidateMatch>>();
   const FrameView repeat = frames[0].view();
-  return Config{std::move(name), std::move(description), [=] {
-                  auto ok = shared_matcher->match(repeat, *ptrs, *out);
-                  (void)ok;  // validated once before timing
+  return Config{std::move(name), std::move(description),
+                // `prepared` is captured to keep the teach frames that `ptrs` points to alive.
+                [prepared, ptrs, shared_matcher, out, repeat]() -> Result<void> {
+                  return shared_matcher->match(repeat, *ptrs, *out);
                 }};
 }
 
@@ -119,7 +121,7 @@ Config opencv_config(const std::vector<BinaryFrame>& frames, int candidates, int
     st->teach.push_back(cv::Mat(t.height, t.width, CV_32F, t.data.data()).clone());
   }
   const FrameView repeat = frames[0].view();
-  return Config{"opencv_matchtemplate", "OpenCV matchTemplate TM_CCORR, compressed", [st, repeat, compress] {
+  return Config{"opencv_matchtemplate", "OpenCV matchTemplate TM_CCORR, compressed", [st, repeat, compress]() -> Result<void> {
                   compress_into(repeat, compress, FrameValues::zero_one, st->repeat);
                   const int w = st->repeat.width, h = st->repeat.height, half = w / 2;
                   cv::Mat r(h, w, CV_32F, st->repeat.data.data());
@@ -129,6 +131,7 @@ Config opencv_config(const std::vector<BinaryFrame>& frames, int candidates, int
                     cv::matchTemplate(st->padded, t, st->result, cv::TM_CCORR);
                     st->peaks.push_back(find_peak({st->result.ptr<float>(0), static_cast<std::size_t>(st->result.cols)}, half));
                   }
+                  return {};
                 }};
 }
 
@@ -161,15 +164,18 @@ int run_correlation(const CorrelationOptions& o, const GlobalOptions& global) {
   // Interleaved rounds, so that a slow spell of the shared machine hits every configuration alike.
   constexpr int kRounds = 5;
   std::vector<std::vector<double>> samples(configs.size());
+  // Every configuration runs on one core, OpenCV included, so that the ratios compare algorithms.
+  cv::setNumThreads(1);
   for (auto& c : configs)
-    for (int i = 0; i < 3; ++i) c.search();  // warm-up: caches, lazy allocations
+    for (int i = 0; i < 3; ++i)  // warm-up: caches, lazy allocations; and a check that it works
+      if (auto ok = c.search(); !ok) return report(ok.error());
   const auto per_round = std::chrono::duration<double>(o.seconds / kRounds);
   for (int round = 0; round < kRounds; ++round) {
     for (std::size_t i = 0; i < configs.size(); ++i) {
       const auto round_start = Clock::now();
       do {
         const auto t0 = Clock::now();
-        configs[i].search();
+        (void)configs[i].search();  // checked in the warm-up
         samples[i].push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
       } while (Clock::now() - round_start < per_round || samples[i].size() < static_cast<std::size_t>(round + 1));
     }
@@ -240,6 +246,7 @@ int run_ingest(const IngestOptions& o, const GlobalOptions& global) {
   auto pass = [&](CountWindowFramer* framer, std::uint64_t& events, std::uint64_t& frames) -> Result<void> {
     auto src = open_event_stream(std::make_unique<std::ispanstream>(std::span<char>(bytes)), o.file, kind, open_opt);
     if (!src) return std::unexpected(src.error());
+    if (framer) framer->reset();  // each pass frames the recording from its start
     while (true) {
       auto n = (*src)->read(buffer);
       if (!n) return std::unexpected(n.error());

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -226,7 +227,9 @@ TEST(Cli, BenchCorrelationJsonHasEveryConfiguration) {
   for (const auto& e : j["results"]) {
     names.insert(e["name"].get<std::string>());
     EXPECT_GT(e["median_us"].get<double>(), 0.0);
-    if (e["name"] == "paper_both") EXPECT_DOUBLE_EQ(e["ratio_to_paper_both"].get<double>(), 1.0);
+    if (e["name"] == "paper_both") {
+      EXPECT_DOUBLE_EQ(e["ratio_to_paper_both"].get<double>(), 1.0);
+    }
   }
   EXPECT_EQ(names, (std::set<std::string>{"paper_none", "paper_compress", "paper_concat", "paper_both", "fast",
                                           "opencv_matchtemplate", "naive"}));
