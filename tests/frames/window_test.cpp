@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <random>
 #include <tuple>
 
@@ -20,6 +21,10 @@ struct CountCase {
   Geometry sensor;
   int factor;
 };
+
+void PrintTo(const CountCase& c, std::ostream* os) {
+  *os << "N" << c.n << "_M" << c.m << "_" << c.sensor.width << "x" << c.sensor.height << "_by" << c.factor;
+}
 
 class CountWindowRandom : public ::testing::TestWithParam<CountCase> {};
 
@@ -175,6 +180,8 @@ TEST(CountWindow, ResetForgetsEverything) {
 struct TimeCase {
   TimeUs duration, stride;
 };
+
+void PrintTo(const TimeCase& c, std::ostream* os) { *os << "D" << c.duration << "us_S" << c.stride << "us"; }
 
 class TimeWindowRandom : public ::testing::TestWithParam<TimeCase> {};
 

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <ostream>
 #include <string>
 
 #include "evtr/match/correlation.hpp"
@@ -15,9 +16,21 @@ using test::relative_error;
 
 constexpr double kTolerance = 1e-4;  // max |P - P_naive| / max |P_naive|
 
-// Correlates `repeat` against the first S of `teach` for S = 1 .. teach.size() with all three FFT
+// S = 1 .. n.
+std::vector<std::size_t> all_up_to(std::size_t n) {
+  std::vector<std::size_t> v;
+  for (std::size_t s = 1; s <= n; ++s) v.push_back(s);
+  return v;
+}
+
+// The candidate counts to try for a width: all of 1 .. 9 where planning is cheap. Each S is a new
+// concatenated frame width, whose 2D plans FFTW measures for seconds when w is in the hundreds.
+std::vector<std::size_t> counts_for(int w) { return w >= 100 ? std::vector<std::size_t>{1, 2, 9} : all_up_to(9); }
+
+// Correlates `repeat` against the first S of `teach` for each S in `counts` with all three FFT
 // implementations and compares every curve with the naive one.
-void expect_agreement(const FloatImage& repeat, const std::vector<FloatImage>& teach, const std::string& what) {
+void expect_agreement(const FloatImage& repeat, const std::vector<FloatImage>& teach, const std::string& what,
+                      const std::vector<std::size_t>& counts) {
   SCOPED_TRACE(what);
   const int w = repeat.width, h = repeat.height;
   const auto all = pointers(teach, teach.size());
@@ -30,7 +43,7 @@ void expect_agreement(const FloatImage& repeat, const std::vector<FloatImage>& t
   FastCorrelator fast(w, h, static_cast<int>(teach.size()));
   CorrelationCurves out;
   double worst = 0.0;
-  for (std::size_t s = 1; s <= teach.size(); ++s) {
+  for (std::size_t s : counts) {
     const auto some = pointers(teach, s);
     struct Run { const char* name; std::function<void()> run; };
     const Run runs[] = {{"reference", [&] { reference.correlate(repeat, some, out); }},
@@ -61,6 +74,10 @@ std::string describe(const RandomCase& c, FrameValues v) {
          (v == FrameValues::signed_pm1 ? "_pm1" : "_01");
 }
 
+void PrintTo(const RandomCase& c, std::ostream* os) {
+  *os << c.w << "x" << c.h << "_ck" << c.ck << "_to" << c.w / c.ck << "cols_p" << static_cast<int>(c.density * 100);
+}
+
 class CorrelationRandom : public ::testing::TestWithParam<RandomCase> {};
 
 TEST_P(CorrelationRandom, AllImplementationsAgreeWithNaive) {
@@ -70,7 +87,7 @@ TEST_P(CorrelationRandom, AllImplementationsAgreeWithNaive) {
     std::vector<FloatImage> teach;
     for (std::uint32_t j = 0; j < 9; ++j)
       teach.push_back(test::to_image(test::random_binary(c.w, c.h, c.density, 200 + j), c.ck, values));
-    expect_agreement(repeat, teach, describe(c, values));
+    expect_agreement(repeat, teach, describe(c, values), counts_for(repeat.width));
   }
 }
 
@@ -94,7 +111,8 @@ TEST(Correlation, RealFramesAgreeWithNaive) {
       std::vector<FloatImage> teach;
       for (std::size_t j = 0; j < 9; ++j) teach.push_back(test::to_image(frames[j * 13], ck, values));
       expect_agreement(repeat, teach,
-                       "real_ck" + std::to_string(ck) + (values == FrameValues::signed_pm1 ? "_pm1" : "_01"));
+                       "real_ck" + std::to_string(ck) + (values == FrameValues::signed_pm1 ? "_pm1" : "_01"),
+                       ck == 1 ? std::vector<std::size_t>{1, 9} : all_up_to(9));
     }
 }
 
