@@ -335,6 +335,8 @@ void register_bench(CLI::App& app, Registry& registry) {
   ingest->add_option("--seconds", iopt->seconds, "measuring time per figure")->check(CLI::Range(0.05, 600.0));
   ingest->add_flag("--json", iopt->json, "print one JSON object");
   ingest->callback([iopt, &registry] { registry.action = [iopt, &registry] { return run_ingest(*iopt, registry.global); }; });
+
+  register_bench_sim(*bench, registry);
 }
 
 }  // namespace evtr::cli
