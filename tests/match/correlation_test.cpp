@@ -3,6 +3,7 @@
 
 #include <functional>
 #include <ostream>
+#include <stdexcept>
 #include <string>
 
 #include "evtr/match/correlation.hpp"
@@ -184,6 +185,20 @@ TEST(Correlation, PreparedSpectraAreReusable) {
     naive_correlate(repeat, images, naive);
     for (int j = 0; j < 3; ++j) EXPECT_LT(relative_error(out, naive, j), kTolerance);
   }
+}
+
+}  // namespace
+}  // namespace evtr
+
+namespace evtr {
+namespace {
+
+TEST(Correlation, ConstructorsRejectEmptySizes) {
+  EXPECT_THROW(ReferenceCorrelator(0, 10), std::invalid_argument);
+  EXPECT_THROW(ConcatenatedCorrelator(10, 0, 3), std::invalid_argument);
+  EXPECT_THROW(ConcatenatedCorrelator(10, 10, 0), std::invalid_argument);
+  EXPECT_THROW(FastCorrelator(-1, 10, 3), std::invalid_argument);
+  EXPECT_THROW(FastCorrelator(10, 10, 0), std::invalid_argument);
 }
 
 }  // namespace

@@ -64,11 +64,12 @@ struct ConcatenatedCorrelator::Impl {
 
 ConcatenatedCorrelator::ConcatenatedCorrelator(int width, int height, int max_candidates)
     : impl_(std::make_unique<Impl>()) {
+  detail::check_size("ConcatenatedCorrelator", width, height, max_candidates);
   impl_->w = width;
   impl_->h = height;
   impl_->max_candidates = max_candidates;
   impl_->block = detail::min_exact_length(width);
-  impl_->layouts.resize(static_cast<std::size_t>(max_candidates < 0 ? 0 : max_candidates) + 1);
+  impl_->layouts.resize(static_cast<std::size_t>(max_candidates) + 1);
 }
 
 ConcatenatedCorrelator::~ConcatenatedCorrelator() = default;

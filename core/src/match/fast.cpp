@@ -111,12 +111,13 @@ struct FastCorrelator::Impl {
   float* zim() noexcept { return spectrum.data() + spectrum_half(); }
 
   Impl(int width, int height, int max_s) : w(width), h(height), max_candidates(max_s) {
+    detail::check_size("FastCorrelator", w, h, max_candidates);
     pairs = (h + 1) / 2;
     length = detail::fast_fft_length(detail::min_padded_length(w));
     stride = (static_cast<std::size_t>(length) + kLanes - 1) / kLanes * kLanes;
     in = detail::FftwBuffer(2 * in_half());
     spectrum = detail::FftwBuffer(2 * spectrum_half());
-    acc = detail::FftwBuffer(2 * stride * static_cast<std::size_t>(std::max(1, max_candidates)));
+    acc = detail::FftwBuffer(2 * stride * static_cast<std::size_t>(max_candidates));
     result = detail::FftwBuffer(2 * static_cast<std::size_t>(length));
     {
       std::lock_guard lock(detail::fftw_planner_mutex());
@@ -136,7 +137,7 @@ struct FastCorrelator::Impl {
     // Measuring scribbles on the arrays: the padding columns, rows and bins must be zero.
     in.zero();
     spectrum.zero();
-    valid.reserve(static_cast<std::size_t>(std::max(1, max_candidates)));
+    valid.reserve(static_cast<std::size_t>(max_candidates));
     zero.width = w;
     zero.height = h;
     zero.re.assign(spectrum_half(), 0.0f);

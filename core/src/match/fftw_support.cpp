@@ -2,8 +2,16 @@
 
 #include <cstring>
 #include <new>
+#include <stdexcept>
+#include <string>
 
 namespace evtr::detail {
+
+void check_size(const char* who, int width, int height, int candidates) {
+  if (width < 1 || height < 1 || candidates < 1)
+    throw std::invalid_argument(std::string(who) + ": frames of " + std::to_string(width) + "x" + std::to_string(height) +
+                                " and " + std::to_string(candidates) + " candidates");
+}
 
 std::mutex& fftw_planner_mutex() noexcept {
   static std::mutex m;

@@ -8,6 +8,10 @@
 
 namespace evtr::detail {
 
+/// Throws std::invalid_argument unless width, height and candidates are all at least 1: the
+/// correlators' constructors cannot return an Error (Matcher::make validates before).
+void check_size(const char* who, int width, int height, int candidates);
+
 /// FFTW's planner (plan creation and destruction) is not thread-safe; every call into it holds this.
 std::mutex& fftw_planner_mutex() noexcept;
 

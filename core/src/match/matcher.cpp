@@ -155,12 +155,18 @@ Result<void> Matcher::match(FrameView repeat, std::span<const PreparedTeach* con
     m.images.clear();
     for (const PreparedTeach* p : candidates) m.images.push_back(&p->image);
     const std::span<const FloatImage* const> images(m.images);
-    if (m.reference)
-      m.reference->correlate(m.repeat, images, c);
-    else if (m.concatenated)
-      m.concatenated->correlate(m.repeat, images, c);
-    else
-      naive_correlate(m.repeat, images, c);
+    // The concatenated correlator plans on the first match with a new candidate count, which
+    // can fail (memory); no exception may leave core.
+    try {
+      if (m.reference)
+        m.reference->correlate(m.repeat, images, c);
+      else if (m.concatenated)
+        m.concatenated->correlate(m.repeat, images, c);
+      else
+        naive_correlate(m.repeat, images, c);
+    } catch (const std::exception& e) {
+      return fail(ErrorCode::state, fmt::format("matcher: correlation failed: {}", e.what()));
+    }
   }
 
   out.resize(candidates.size());

@@ -23,6 +23,7 @@ struct ReferenceCorrelator::Impl {
   detail::FftwPlan forward, inverse;
 
   Impl(int width, int height) : w(width), h(height) {
+    detail::check_size("ReferenceCorrelator", w, h, 1);
     padded = detail::fast_fft_length(detail::min_exact_length(w));
     bins = padded / 2 + 1;
     const auto real_n = static_cast<std::size_t>(h) * static_cast<std::size_t>(padded);

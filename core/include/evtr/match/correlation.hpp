@@ -48,7 +48,8 @@ void naive_correlate(const FloatImage& repeat, std::span<const FloatImage* const
 /// FFTW plans are made once for the frame size. Single-threaded; not thread-safe.
 class ReferenceCorrelator {
  public:
-  /// Plans for frames of this size.
+  /// Plans for frames of this size. Throws (std::invalid_argument for sizes below 1, or when
+  /// memory or FFTW planning fails): construct at start-up; Matcher::make reports an Error instead.
   ReferenceCorrelator(int width, int height);
   ~ReferenceCorrelator();
   ReferenceCorrelator(const ReferenceCorrelator&) = delete;
@@ -67,13 +68,15 @@ class ReferenceCorrelator {
 /// Single-threaded; not thread-safe.
 class ConcatenatedCorrelator {
  public:
-  /// Plans for up to `max_candidates` frames of this size.
+  /// Prepares for up to `max_candidates` frames of this size; the plans for S candidates are made
+  /// (FFTW_MEASURE, seconds for wide frames) on the first match with S. Throws as ReferenceCorrelator's.
   ConcatenatedCorrelator(int width, int height, int max_candidates);
   ~ConcatenatedCorrelator();
   ConcatenatedCorrelator(const ConcatenatedCorrelator&) = delete;
   ConcatenatedCorrelator& operator=(const ConcatenatedCorrelator&) = delete;
 
-  /// Correlates `repeat` against up to max_candidates teach frames of the planned size.
+  /// Correlates `repeat` against up to max_candidates teach frames of the planned size. The first
+  /// match with a given candidate count plans (and may throw like the constructor).
   void correlate(const FloatImage& repeat, std::span<const FloatImage* const> teach, CorrelationCurves& out);
 
  private:
@@ -101,7 +104,8 @@ struct TeachSpectrum {
 /// capacity. Single-threaded; not thread-safe (one per matcher thread).
 class FastCorrelator {
  public:
-  /// Plans for frames of this size and up to `max_candidates` candidates per match.
+  /// Plans for frames of this size and up to `max_candidates` candidates per match (tens of
+  /// milliseconds). Throws as ReferenceCorrelator's.
   FastCorrelator(int width, int height, int max_candidates = 64);
   ~FastCorrelator();
   FastCorrelator(const FastCorrelator&) = delete;
