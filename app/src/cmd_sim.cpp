@@ -12,6 +12,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "commands.hpp"
@@ -191,6 +192,14 @@ int run_record(const RecordCliOptions& o) {
 // ---------------------------------------------------------------------------------------------
 // bench sim
 
+// CPU time of the process (all threads): on a shared machine it says what the wall clock would
+// say on an idle one, for one thread.
+double cpu_seconds() {
+  rusage u{};
+  ::getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 struct BenchSimOptions {
   std::vector<std::string> worlds{"smoke", "indoor-1"};
   std::vector<int> threads{1, 2};
@@ -200,8 +209,8 @@ struct BenchSimOptions {
 };
 
 int run_bench_sim(const BenchSimOptions& o) {
-  std::printf("%-10s %7s %8s %8s %9s %9s %9s %9s %8s %9s\n", "world", "threads", "sim s", "wall s", "speed", "Mev/s",
-              "render Hz", "frames/s", "gray/s", "window ms");
+  std::printf("%-10s %7s %7s %7s %8s %8s %7s %9s %9s %8s %7s %9s\n", "world", "threads", "sim s", "wall s", "speed",
+              "cpu s", "sim/cpu", "Mev/s", "render Hz", "frames/s", "gray/s", "window ms");
   for (const auto& name : o.worlds)
   for (const int threads : o.threads) {
     auto world = load_named_world(name);
@@ -213,6 +222,7 @@ int run_bench_sim(const BenchSimOptions& o) {
     cfg.threads = threads;
     o.camera.apply(cfg);
     const auto wall0 = std::chrono::steady_clock::now();
+    const double cpu0 = cpu_seconds();
     auto made = sim::Simulator::make(*world, cfg, route.start);
     if (!made) return report(made.error());
     sim::Simulator& s = **made;
@@ -238,11 +248,13 @@ int run_bench_sim(const BenchSimOptions& o) {
       s.pending_gray().clear();
     }
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    const double cpu = cpu_seconds() - cpu0;
     const double sim_s = to_seconds(s.now_us());
     const double mevs = 1e-6 * static_cast<double>(events) / sim_s;
-    std::printf("%-10s %7d %8.1f %8.2f %8.2fx %9.2f %9.0f %9.0f %8.1f %9.1f\n", world->name.c_str(), threads, sim_s, wall, sim_s / wall,
-                mevs, static_cast<double>(s.stats().renders) / sim_s, static_cast<double>(frames) / sim_s,
-                static_cast<double>(gray) / sim_s, mevs > 0 ? 100'000.0 / (mevs * 1e6) * 1e3 : 0.0);
+    std::printf("%-10s %7d %7.1f %7.2f %7.2fx %8.2f %6.2fx %9.2f %9.0f %8.0f %7.1f %9.1f\n", world->name.c_str(), threads,
+                sim_s, wall, sim_s / wall, cpu, sim_s / cpu, mevs, static_cast<double>(s.stats().renders) / sim_s,
+                static_cast<double>(frames) / sim_s, static_cast<double>(gray) / sim_s,
+                mevs > 0 ? 100'000.0 / (mevs * 1e6) * 1e3 : 0.0);
     std::fflush(stdout);
   }
   return 0;

@@ -243,7 +243,9 @@ double Renderer::max_flow_px_per_s(double v_fwd_mps, double v_left_mps, double w
   double best = 0.0;
   for (std::size_t c = 0; c < xn_.size(); ++c) {
     const double x = xn_[c] * f_;
-    const double flow = aw * (f_ + x * x / f_) + (av * (std::fabs(x) + cy_) + al * f_) / std::max(0.05f, min_depth_[c]);
+    // Translation moves a point at image offset (x, y) by |(x, y)| v / Z (the worst row is the
+    // top or bottom one, |y| = cy); a turn moves it by w (f + x^2 / f) horizontally.
+    const double flow = aw * (f_ + x * x / f_) + (av * std::hypot(x, cy_) + al * f_) / std::max(0.05f, min_depth_[c]);
     best = std::max(best, flow);
   }
   return best;

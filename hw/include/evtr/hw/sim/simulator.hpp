@@ -39,7 +39,7 @@ struct SimConfig {
   double gray_noise_dn = 0.0;             ///< its read noise (DN); < 0 = automatic (2 day, 6 night)
   TimeUs physics_step_us = 5'000;         ///< step when no camera needs a render
   RobotConfig robot{};                    ///< the base
-  int threads = 2;                        ///< 1 or 2 threads for rendering and events (same results)
+  int threads = 1;                        ///< 1 or 2 threads for rendering and events (same results; 2 pays only on an otherwise idle machine)
 
   /// The event camera parameters in force for a world.
   EventCameraConfig event_camera_for(const World& world) const noexcept;
