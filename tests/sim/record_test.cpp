@@ -149,6 +149,11 @@ TEST(Adapters, EventSourceGraySourceAndBaseDriveTheClock) {
   ASSERT_TRUE(sim.has_value());
   SimBase base(**sim);
   ASSERT_TRUE(base.command({0.5, 0.1}).has_value());
+  // The clock lands exactly on the requested times, so commands apply when they should.
+  for (evtr::TimeUs t : {37, 20'000, 20'051, 33'400}) {
+    (*sim)->advance_to(t);
+    EXPECT_EQ((*sim)->now_us(), t);
+  }
   SimEventSource events(**sim, 500'000);
   std::vector<evtr::Event> buf(4096);
   std::uint64_t n = 0;

@@ -88,7 +88,9 @@ void Simulator::render_and_detect() {
   stats_.events += events_.size() - before;
 }
 
-void Simulator::step() {
+void Simulator::step() { step_until(now_us_ + config_.max_step_us); }
+
+void Simulator::step_until(TimeUs limit_us) {
   TimeUs dt = config_.physics_step_us;
   if (event_cam_) {
     // Adaptive step (ESIM): keep the image motion per render under max_flow_px render pixels,
@@ -99,7 +101,9 @@ void Simulator::step() {
     const double dt_s = flow_px_s_ > 0 ? config_.max_flow_px / flow_px_s_ : 1.0;
     dt = std::clamp(static_cast<TimeUs>(dt_s * 1e6), config_.min_step_us, config_.max_step_us);
   }
-  TimeUs next = now_us_ + dt;
+  // Never step past the caller's limit (its commands take effect at exact times), the next
+  // odometry tick or the next conventional frame.
+  TimeUs next = std::min(now_us_ + dt, limit_us);
   next = std::min(next, next_odom_us_);
   const bool gray_due_soon = config_.gray && next >= next_gray_us_;
   if (gray_due_soon) next = next_gray_us_;
@@ -145,19 +149,7 @@ void Simulator::step() {
 }
 
 void Simulator::advance_to(TimeUs t_us) {
-  while (now_us_ < t_us) {
-    // Never step past the target: the caller's commands take effect at exact times.
-    const TimeUs saved = config_.max_step_us;
-    config_.max_step_us = std::max(config_.min_step_us, std::min(saved, t_us - now_us_));
-    const TimeUs saved_phys = config_.physics_step_us;
-    config_.physics_step_us = std::min(saved_phys, t_us - now_us_);
-    const TimeUs saved_min = config_.min_step_us;
-    config_.min_step_us = std::min(saved_min, t_us - now_us_);
-    step();
-    config_.max_step_us = saved;
-    config_.physics_step_us = saved_phys;
-    config_.min_step_us = saved_min;
-  }
+  while (now_us_ < t_us) step_until(t_us);
 }
 
 // --- adapters ---------------------------------------------------------------------------------

@@ -110,6 +110,7 @@ class Simulator {
 
  private:
   Simulator(std::unique_ptr<Scene> scene, Renderer renderer, const SimConfig& config, const Pose2& start);
+  void step_until(TimeUs limit_us);
   void render_now();
   void render_and_detect();
 
