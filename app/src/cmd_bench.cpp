@@ -203,9 +203,9 @@ int run_correlation(const CorrelationOptions& o, const GlobalOptions& global) {
   }
   fmt::print("Full search: {} candidates, {}x{} binary frames, C_k = {} ({} columns)\n", o.candidates, o.width,
              o.height, ck, o.width / ck);
-  fmt::print("{:<22} {:>12} {:>10} {:>9}  {}\n", "name", "median [us]", "x paper_both", "samples", "what");
+  fmt::print("{:<22} {:>12} {:>12} {:>9}  {}\n", "name", "median [us]", "x paper_both", "samples", "what");
   for (std::size_t i = 0; i < configs.size(); ++i)
-    fmt::print("{:<22} {:>12.1f} {:>10.3f} {:>9}  {}\n", configs[i].name, med[i], med[i] / base, samples[i].size(),
+    fmt::print("{:<22} {:>12.1f} {:>12.3f} {:>9}  {}\n", configs[i].name, med[i], med[i] / base, samples[i].size(),
                configs[i].description);
   fmt::print("fast path: {:.1f}x faster than paper_both\n", base / med[4]);
   return 0;
