@@ -30,7 +30,10 @@ namespace evtr {
 
 namespace {
 
-// GCC vector extension: portable SIMD (AVX with -march, two SSE halves without).
+// GCC vector extension: portable SIMD (AVX with -march, two SSE halves without). Without AVX,
+// g++ warns that passing 32-byte vectors by value changes the ABI; these helpers have internal
+// linkage and are inlined, so no ABI boundary exists.
+#pragma GCC diagnostic ignored "-Wpsabi"
 typedef float v8 __attribute__((vector_size(32)));
 constexpr std::size_t kLanes = 8;
 constexpr std::size_t kMaxBlock = 6;  // vectors per block: 2 x 6 accumulators + operands fit 16 registers
