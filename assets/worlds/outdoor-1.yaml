@@ -6,6 +6,7 @@ name: outdoor-1
 description: 120 m paved loop around a campus building, grass, trees, two 1.1 m transition points, day
 seed: 301
 lighting: {preset: day}
+wind: {sway_m: 0.03, frequency_hz: 0.8}
 textures:
   facade_a: {kind: facade, seed: 61, mean: 0.62, contrast: 0.15, period_m: 3.0}
   wall_plain: {kind: plain, seed: 62, mean: 0.72, contrast: 0.05}

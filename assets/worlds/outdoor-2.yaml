@@ -6,6 +6,7 @@ name: outdoor-2
 description: 223 m campus route between buildings over paving, tiles and grass, three 1.1 m transition points, day
 seed: 302
 lighting: {preset: day}
+wind: {sway_m: 0.03, frequency_hz: 0.8}
 textures:
   facade_a: {kind: facade, seed: 71, mean: 0.62, contrast: 0.15, period_m: 3.0}
   facade_b: {kind: facade, seed: 72, mean: 0.55, contrast: 0.12, period_m: 4.0}

@@ -12,6 +12,7 @@ lighting:
     - {at: [107.8, 5], intensity: 0.8, radius_m: 4, repeat: {count: 5, step: [0, 15]}}
     - {at: [105, 77.8], intensity: 0.8, radius_m: 4, repeat: {count: 7, step: [-15, 0]}}
     - {at: [2.2, 75], intensity: 0.8, radius_m: 4, repeat: {count: 5, step: [0, -15]}}
+wind: {sway_m: 0.03, frequency_hz: 0.8}
 textures:
   facade_a: {kind: facade, seed: 81, mean: 0.60, contrast: 0.15, period_m: 3.0}
   wall_plain: {kind: plain, seed: 82, mean: 0.70, contrast: 0.05}

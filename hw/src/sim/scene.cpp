@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "evtr/hw/sim/rng.hpp"
 
@@ -141,6 +142,8 @@ Result<std::unique_ptr<Scene>> Scene::make(const World& world) {
       p.texture = pr.texture;
       p.solid = pr.solid;
       p.u_offset_m = offset_for(pr.texture);
+      if (!pr.solid && world.sway_m > 0)
+        s->sway_.push_back(Sway{s->prims_.size(), p.u_offset_m, 2.0 * std::numbers::pi * rng.uniform()});
       s->add_primitive(p);
     } else {
       const Pose2 T{pr.center.x(), pr.center.y(), pr.yaw_rad};
@@ -268,6 +271,11 @@ void Scene::rasterise_floor() {
 }
 
 void Scene::update_distractors(double t_s) noexcept {
+  // Wind: the foliage texture slides back and forth around each canopy (spurious events from
+  // vegetation, as the paper observed outdoors).
+  for (const Sway& sw : sway_)
+    prims_[sw.primitive].u_offset_m =
+        sw.base_u_m + world_.sway_m * std::sin(2.0 * std::numbers::pi * world_.sway_hz * t_s + sw.phase_rad);
   for (std::size_t i = 0; i < dyn_.size(); ++i) {
     const auto& d = world_.distractors[i];
     double total = 0.0;

@@ -517,7 +517,7 @@ void read_routes(World& w, const YAML::Node& n, const std::string& path) {
 
 void read_world(World& w, const YAML::Node& root) {
   MapReader r(root, "", {"format", "name", "description", "seed", "lighting", "ceiling", "textures", "surfaces",
-                         "floor", "walls", "corridors", "props", "distractors", "routes"});
+                         "floor", "walls", "corridors", "props", "distractors", "routes", "wind"});
   const std::string format = r.text("format", std::nullopt);
   if (format != "evtr-world/1") error_at("format", "expected 'evtr-world/1', got '" + format + "'");
   w.name = r.text("name", std::nullopt);
@@ -533,6 +533,11 @@ void read_world(World& w, const YAML::Node& root) {
     MapReader cr(r.get("ceiling"), "ceiling", {"height_m", "texture"});
     w.ceiling_m = cr.number("height_m", std::nullopt, 0.5, 50.0);
     w.ceiling_texture = texture_ref(w, cr, "texture", "ceiling");
+  }
+  if (r.has("wind")) {
+    MapReader wr(r.get("wind"), "wind", {"sway_m", "frequency_hz"});
+    w.sway_m = wr.number("sway_m", 0.02, 0.0, 1.0);
+    w.sway_hz = wr.number("frequency_hz", 0.7, 0.0, 20.0);
   }
   if (r.has("walls")) read_walls(w, r.get("walls"), "walls");
   if (r.has("corridors")) read_corridors(w, r.get("corridors"), "corridors");

@@ -99,7 +99,7 @@ class Scene {
   /// Ambient illumination.
   float ambient() const noexcept { return ambient_; }
 
-  /// Moves the distractors to their positions at time t_s.
+  /// Moves the distractors to their positions at time t_s, and sways the canopies in the wind.
   void update_distractors(double t_s) noexcept;
   /// Distractor cylinders at the last update.
   std::span<const Primitive> distractors() const noexcept { return dyn_; }
@@ -124,6 +124,8 @@ class Scene {
   World world_;
   std::vector<Primitive> prims_;
   std::vector<Primitive> dyn_;
+  struct Sway { std::size_t primitive; double base_u_m, phase_rad; };
+  std::vector<Sway> sway_;  // canopies (non-solid cylinders) that move with the wind
   std::vector<BakedTexture> wall_tex_;
   std::vector<BakedTexture> floor_tex_;
   // uniform grid of primitive indices

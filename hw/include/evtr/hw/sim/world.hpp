@@ -146,6 +146,8 @@ struct World {
   std::vector<Prop> props;                   ///< boxes and cylinders
   std::vector<Distractor> distractors;       ///< moving pedestrians
   Lighting lighting;                         ///< day / night
+  double sway_m = 0.0;                       ///< wind: amplitude of the canopies' sway (0 = calm)
+  double sway_hz = 0.7;                      ///< wind: sway frequency
   double ceiling_m = 0.0;                    ///< ceiling height; 0 = open sky
   int ceiling_texture = 0;                   ///< index into textures (when ceiling_m > 0)
   std::vector<Route> routes;                 ///< named routes
