@@ -230,3 +230,34 @@ TEST(ShippedWorlds, PaperRoutesHaveTheirLengthsAndCanBeTaughtWithoutCollision) {
 }
 
 }  // namespace
+
+namespace {
+
+// A still robot facing a tree: with wind the canopy's texture moves and makes signal events;
+// without wind only noise remains.
+TEST(Wind, SwayingCanopiesMakeEventsForAStillCamera) {
+  auto signal_events = [](const char* wind) {
+    std::string yaml = std::string(R"(
+format: evtr-world/1
+name: tree
+)") + wind + R"(
+walls: [{from: [30, -30], to: [30, 30], height_m: 5}]
+props:
+  - {type: tree, center: [5, 0], height_m: 6, canopy_base_m: 0.5}
+routes:
+  r: {start: [0, 0, 0], steps: [[1, 0]]}
+)";
+    auto w = parse_world(yaml, "tree.yaml");
+    EXPECT_TRUE(w.has_value()) << w.error().message;
+    SimConfig cfg;
+    cfg.gray = false;
+    cfg.max_step_us = 2000;  // a still camera would otherwise render at the 30 Hz minimum
+    auto sim = Simulator::make(*w, cfg, w->routes[0].start);
+    (*sim)->advance_to(1'000'000);
+    return (*sim)->event_camera()->stats().signal;
+  };
+  EXPECT_EQ(signal_events(""), 0u);
+  EXPECT_GT(signal_events("wind: {sway_m: 0.03, frequency_hz: 0.8}"), 10'000u);
+}
+
+}  // namespace

@@ -142,7 +142,7 @@ Result<std::unique_ptr<Scene>> Scene::make(const World& world) {
       p.texture = pr.texture;
       p.solid = pr.solid;
       p.u_offset_m = offset_for(pr.texture);
-      if (!pr.solid && world.sway_m > 0)
+      if (pr.sways && world.sway_m > 0)
         s->sway_.push_back(Sway{s->prims_.size(), p.u_offset_m, 2.0 * std::numbers::pi * rng.uniform()});
       s->add_primitive(p);
     } else {

@@ -400,6 +400,7 @@ void read_props(World& w, const YAML::Node& n, const std::string& path) {
       if (canopy.base_m >= trunk.height_m) error_at(r.path("canopy_base_m"), "must be below height_m");
       canopy.texture = texture_ref(w, r, "canopy_texture", "foliage");
       canopy.solid = canopy.base_m < 0.8;  // only a canopy reaching down to the robot blocks it
+      canopy.sways = true;
       made.push_back(trunk);
       made.push_back(canopy);
     } else {

@@ -125,7 +125,7 @@ class Scene {
   std::vector<Primitive> prims_;
   std::vector<Primitive> dyn_;
   struct Sway { std::size_t primitive; double base_u_m, phase_rad; };
-  std::vector<Sway> sway_;  // canopies (non-solid cylinders) that move with the wind
+  std::vector<Sway> sway_;  // tree canopies, which move with the wind
   std::vector<BakedTexture> wall_tex_;
   std::vector<BakedTexture> floor_tex_;
   // uniform grid of primitive indices

@@ -67,6 +67,7 @@ struct Prop {
   double height_m = 1.0;             ///< top above the floor
   int texture = 0;                   ///< index into World::textures
   bool solid = true;                 ///< collides with the robot (false for canopies above it)
+  bool sways = false;                ///< moves in the wind (tree canopies)
 };
 
 /// A floor surface type: its look and what it does to the wheels and the odometry.
