@@ -6,12 +6,14 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 
+# core reads map.yaml, so the fuzz configuration (core only) needs yaml-cpp too.
+find_package(yaml-cpp REQUIRED)
+# Debian's yaml-cpp 0.7 exports a plain `yaml-cpp` target; newer releases export the namespaced one.
+if(TARGET yaml-cpp AND NOT TARGET yaml-cpp::yaml-cpp)
+  add_library(yaml-cpp::yaml-cpp ALIAS yaml-cpp)
+endif()
+
 if(NOT EVTR_FUZZ)
-  find_package(yaml-cpp REQUIRED)
-  # Debian's yaml-cpp 0.7 exports a plain `yaml-cpp` target; newer releases export the namespaced one.
-  if(TARGET yaml-cpp AND NOT TARGET yaml-cpp::yaml-cpp)
-    add_library(yaml-cpp::yaml-cpp ALIAS yaml-cpp)
-  endif()
   find_package(CLI11 REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(Threads REQUIRED)
