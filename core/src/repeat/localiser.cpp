@@ -1,0 +1,280 @@
+#include "evtr/repeat/localiser.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <fmt/format.h>
+
+namespace evtr {
+
+Result<void> validate(const LocaliserConfig& c) {
+  auto bad = [](const char* key, const char* why) {
+    return fail(ErrorCode::invalid_argument, fmt::format("localiser: {}: {}", key, why));
+  };
+  if (c.search_half_width < 1 || c.search_half_width > 1000) return bad("search_half_width", "must be 1..1000");
+  if (!(c.g_theta >= 0.0)) return bad("g_theta", "must be >= 0");
+  if (!(c.g_rho >= 0.0)) return bad("g_rho", "must be >= 0");
+  if (!(c.paper_rate_hz > 0.0)) return bad("paper_rate_hz", "must be > 0");
+  if (!(c.max_correction_dt_s > 0.0)) return bad("max_correction_dt_s", "must be > 0");
+  if (!(c.goal_spacing_m > 0.0)) return bad("goal_spacing_m", "must be > 0");
+  if (!(c.lookahead_fraction > 0.0 && c.lookahead_fraction <= 2.0)) return bad("lookahead_fraction", "must be in (0, 2]");
+  if (!(c.goal_heading_tolerance_rad > 0.0 && c.goal_heading_tolerance_rad < 3.2))
+    return bad("goal_heading_tolerance", "must be in (0, pi]");
+  if (!(c.turning_tolerance_m > 0.0)) return bad("turning_tolerance_m", "must be > 0");
+  if (!(c.min_score >= 0.0 && c.min_score <= 1.0)) return bad("min_score", "must be in [0, 1]");
+  if (!(c.rho_bar >= 0.0)) return bad("rho_bar", "must be >= 0");
+  if (c.threshold_on == AlongPathThreshold::score && c.rho_bar > 1.0)
+    return bad("rho_bar", "must be in [0, 1] when applied to the normalised score");
+  if (!(c.global_min_score >= 0.0 && c.global_min_score <= 1.0)) return bad("global_min_score", "must be in [0, 1]");
+  if (c.relocalise_half_width < c.search_half_width) return bad("relocalise_half_width", "must be >= search_half_width");
+  if (!(c.lost_score >= 0.0 && c.lost_score <= 1.0)) return bad("lost_score", "must be in [0, 1]");
+  if (!(c.lost_distance_m > 0.0)) return bad("lost_distance_m", "must be > 0");
+  return {};
+}
+
+Result<Localiser> Localiser::make(std::vector<MapNode> nodes, const LocaliserConfig& config) {
+  if (auto ok = validate(config); !ok) return std::unexpected(ok.error());
+  if (nodes.empty()) return fail(ErrorCode::invalid_argument, "localiser: the map has no nodes");
+  if (nodes.size() > 0xffffffffu) return fail(ErrorCode::invalid_argument, "localiser: too many nodes");
+  return Localiser(std::move(nodes), config);
+}
+
+Localiser::Localiser(std::vector<MapNode> nodes, const LocaliserConfig& config)
+    : nodes_(std::move(nodes)), config_(config) {
+  const auto w = static_cast<std::size_t>(2 * config_.search_half_width + 1);
+  window_.reserve(w);
+  window_offset_.reserve(w);
+  weights_.reserve(w);
+  offsets_.reserve(w);
+  candidates_.reserve(std::max(nodes_.size(), static_cast<std::size_t>(2 * config_.relocalise_half_width + 1)));
+}
+
+double Localiser::progress(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) noexcept {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  return len2 > 0.0 ? ab.dot(p - a) / len2 : 0.0;
+}
+
+Pose2 Localiser::rotate_about(const Pose2& T_odom_base, const Pose2& T_odom_goal, double angle_rad) noexcept {
+  // R(angle) applied to the goal expressed in the base frame (Eq. 7), then back to odometry.
+  return T_odom_base * (Pose2{0.0, 0.0, angle_rad} * (T_odom_base.inverse() * T_odom_goal));
+}
+
+Pose2 Localiser::scale_towards(const Pose2& T_odom_base, const Pose2& T_odom_goal, double shift_m) noexcept {
+  const Eigen::Vector2d d = T_odom_goal.t() - T_odom_base.t();
+  const double len = d.norm();
+  if (len <= 0.0) return T_odom_goal;
+  const Eigen::Vector2d p = T_odom_base.t() + d * (std::max(0.0, len + shift_m) / len);
+  return {p.x(), p.y(), T_odom_goal.yaw_rad};
+}
+
+bool Localiser::along_path_offset(std::span<const double> offsets, std::span<const double> values, double rho_bar,
+                                  double u, double& drho) noexcept {
+  double num = 0.0, den = 0.0;
+  const std::size_t n = std::min(offsets.size(), values.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const double w = std::max(0.0, values[i] - rho_bar);
+    num += offsets[i] * w;
+    den += w;
+  }
+  if (!(den > 0.0)) return false;
+  drho = num / den - u;
+  return true;
+}
+
+bool Localiser::next_index(std::size_t k, std::size_t& next) const noexcept {
+  if (k + 1 < nodes_.size()) {
+    next = k + 1;
+    return true;
+  }
+  if (config_.circular && nodes_.size() > 1) {
+    next = 0;
+    return true;
+  }
+  return false;
+}
+
+void Localiser::set_goal(std::size_t k) noexcept {
+  std::size_t next = 0;
+  goal_.index = k;
+  goal_.stop = nodes_[k].kind == NodeKind::turning || !next_index(k, next);
+  fill_window();
+}
+
+void Localiser::fill_window() noexcept {
+  window_.clear();
+  window_offset_.clear();
+  const auto n = static_cast<std::int64_t>(nodes_.size());
+  const std::int64_t s = config_.search_half_width;
+  const auto k = static_cast<std::int64_t>(goal_.index);
+  // A circular map shorter than the window is searched without wrapping, so no node appears twice.
+  const bool wrap = config_.circular && 2 * s + 1 <= n;
+  for (std::int64_t off = -s; off <= s; ++off) {
+    std::int64_t j = k + off;
+    if (wrap) j = ((j % n) + n) % n;
+    else if (j < 0 || j >= n) continue;
+    window_.push_back(static_cast<std::uint32_t>(j));
+    window_offset_.push_back(static_cast<int>(off + 1));  // j - (k - 1)
+  }
+}
+
+void Localiser::fill_around(std::vector<std::uint32_t>& out, std::size_t center, int half_width) const noexcept {
+  out.clear();
+  const auto n = static_cast<std::int64_t>(nodes_.size());
+  const std::int64_t h = half_width;
+  if (2 * h + 1 >= n) {
+    for (std::int64_t j = 0; j < n; ++j) out.push_back(static_cast<std::uint32_t>(j));
+    return;
+  }
+  for (std::int64_t off = -h; off <= h; ++off) {
+    std::int64_t j = static_cast<std::int64_t>(center) + off;
+    if (config_.circular) j = ((j % n) + n) % n;
+    else if (j < 0 || j >= n) continue;
+    out.push_back(static_cast<std::uint32_t>(j));
+  }
+}
+
+std::span<const std::uint32_t> Localiser::global_candidates() noexcept {
+  candidates_.clear();
+  for (std::size_t j = 0; j < nodes_.size(); ++j) candidates_.push_back(static_cast<std::uint32_t>(j));
+  return {candidates_.data(), candidates_.size()};
+}
+
+std::span<const std::uint32_t> Localiser::relocalise_candidates() noexcept {
+  fill_around(candidates_, goal_.index, config_.relocalise_half_width);
+  return {candidates_.data(), candidates_.size()};
+}
+
+Result<std::size_t> Localiser::localise(std::span<const std::uint32_t> candidates,
+                                        std::span<const CandidateMatch> matches, const Pose2& T_odom_base,
+                                        TimeUs t_us) {
+  if (candidates.empty() || candidates.size() != matches.size())
+    return fail(ErrorCode::invalid_argument,
+                fmt::format("localise: {} candidates but {} matches", candidates.size(), matches.size()));
+  std::size_t best = 0;
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    if (candidates[i] >= nodes_.size())
+      return fail(ErrorCode::invalid_argument, fmt::format("localise: node {} is not in the map", candidates[i]));
+    if (matches[i].score > matches[best].score) best = i;
+  }
+  if (!(matches[best].score >= config_.global_min_score))
+    return fail(ErrorCode::state, fmt::format("localise: best score {:.3f} (node {}) is below global_min_score {:.3f}",
+                                              matches[best].score, candidates[best], config_.global_min_score));
+  start_at(candidates[best], T_odom_base, t_us);
+  return static_cast<std::size_t>(candidates[best]);
+}
+
+void Localiser::start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us) noexcept {
+  // The robot is taken to be at `node`: that is goal k-1, and goal k is one taught increment on.
+  prev_index_ = node;
+  prev_goal_ = T_odom_base;
+  last_correction_us_ = t_us;
+  last_pose_ = T_odom_base;
+  weak_distance_m_ = 0.0;
+  last_ = {};
+  std::size_t k = 0;
+  if (!next_index(node, k)) {
+    goal_ = {node, T_odom_base, true};
+    fill_window();
+    state_ = LocaliserState::finished;
+    return;
+  }
+  goal_.T_odom_goal = prev_goal_ * (nodes_[node].T_odom_base.inverse() * nodes_[k].T_odom_base);
+  set_goal(k);
+  state_ = LocaliserState::repeating;
+}
+
+bool Localiser::reached(const Pose2& T_odom_base) const noexcept {
+  const double d = (goal_.T_odom_goal.t() - T_odom_base.t()).norm();
+  const double heading = std::abs(wrap_angle(goal_.T_odom_goal.yaw_rad - T_odom_base.yaw_rad));
+  // Stop goals (turning nodes, the end) are driven to; others count as reached at the lookahead
+  // so the robot does not slow down at each of them.
+  const double radius =
+      goal_.stop ? config_.turning_tolerance_m : config_.lookahead_fraction * config_.goal_spacing_m;
+  return d < radius && heading < config_.goal_heading_tolerance_rad;
+}
+
+LocaliserState Localiser::advance(const Pose2& T_odom_base_in) noexcept {
+  const Pose2 T_odom_base = T_odom_base_in;  // the caller may pass goal() itself, which changes below
+  // Bounded: a single pose can reach at most every goal once.
+  for (std::size_t i = 0; state_ == LocaliserState::repeating && i < nodes_.size() && reached(T_odom_base); ++i) {
+    std::size_t next = 0;
+    if (!next_index(goal_.index, next)) {
+      state_ = LocaliserState::finished;
+      break;
+    }
+    const std::size_t k = goal_.index;
+    prev_goal_ = goal_.T_odom_goal;
+    prev_index_ = k;
+    goal_.T_odom_goal = goal_.T_odom_goal * (nodes_[k].T_odom_base.inverse() * nodes_[next].T_odom_base);
+    set_goal(next);
+  }
+  return state_;
+}
+
+LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
+                                 std::span<const CandidateMatch> matches) noexcept {
+  const Pose2 T_odom_base = T_odom_base_in;  // may alias goal(), which changes below
+  last_ = {};
+  if (state_ != LocaliserState::repeating) return state_;
+  const double travelled_m = (T_odom_base.t() - last_pose_.t()).norm();
+  last_pose_ = T_odom_base;
+  if (matches.size() != window_.size() || matches.empty()) return advance(T_odom_base);
+
+  std::size_t best = 0;
+  int i_prev = -1, i_goal = -1;
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    if (matches[i].score > matches[best].score) best = i;
+    if (window_offset_[i] == 0) i_prev = static_cast<int>(i);
+    if (window_offset_[i] == 1) i_goal = static_cast<int>(i);
+  }
+  last_.best_score = matches[best].score;
+  last_.best_node = window_[best];
+
+  if (last_.best_score < config_.lost_score) {
+    weak_distance_m_ += travelled_m;
+    if (weak_distance_m_ >= config_.lost_distance_m) {
+      state_ = LocaliserState::lost;
+      return state_;
+    }
+  } else {
+    weak_distance_m_ = 0.0;
+  }
+
+  const Eigen::Vector2d camera = (T_odom_base * config_.T_base_camera).t();
+  last_.u = progress(prev_goal_.t(), goal_.T_odom_goal.t(), camera);
+  const double u = last_.u;
+  const bool usable = i_prev >= 0 && i_goal >= 0 && nodes_[goal_.index].kind != NodeKind::turning && u >= 0.0 &&
+                      u <= 1.0 &&
+                      std::max(matches[static_cast<std::size_t>(i_prev)].score,
+                               matches[static_cast<std::size_t>(i_goal)].score) >= config_.min_score;
+  if (usable) {
+    // Per-second gains times the time since the last applied correction: the total correction
+    // over a stretch of route does not depend on the frame rate (docs/repeat.md).
+    const double dt_s = std::clamp(to_seconds(t_us - last_correction_us_), 0.0, config_.max_correction_dt_s);
+    last_correction_us_ = t_us;
+    last_.dt_s = dt_s;
+    last_.dtheta_rad = (1.0 - u) * matches[static_cast<std::size_t>(i_prev)].theta_rad +
+                       u * matches[static_cast<std::size_t>(i_goal)].theta_rad;
+    last_.rotation_rad = -config_.g_theta * config_.paper_rate_hz * last_.dtheta_rad * dt_s;
+    goal_.T_odom_goal = rotate_about(T_odom_base, goal_.T_odom_goal, last_.rotation_rad);
+
+    weights_.clear();
+    offsets_.clear();
+    for (std::size_t i = 0; i < matches.size(); ++i) {
+      weights_.push_back(config_.threshold_on == AlongPathThreshold::score ? matches[i].score : matches[i].rho);
+      offsets_.push_back(window_offset_[i]);
+    }
+    double drho = 0.0;
+    if (along_path_offset(offsets_, weights_, config_.rho_bar, u, drho)) {
+      last_.drho = drho;
+      last_.shift_m = -config_.g_rho * config_.paper_rate_hz * drho * config_.goal_spacing_m * dt_s;
+      goal_.T_odom_goal = scale_towards(T_odom_base, goal_.T_odom_goal, last_.shift_m);
+    }
+    last_.applied = true;
+  }
+  return advance(T_odom_base);
+}
+
+}  // namespace evtr

@@ -1,0 +1,409 @@
+// The repeat localiser: each formula of paper III-C on hand-computed cases, then the goal chain,
+// windows, global localisation, lost detection, the end of the route and circular routes.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "evtr/repeat/localiser.hpp"
+
+namespace evtr {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kK_theta = 1.5e-3 * 300.0;  // the paper's g_theta per second
+constexpr double kK_rho = 1.5e-5 * 300.0;    // the paper's g_rho per second
+
+// A straight route along x, nodes every 0.2 m; `turning` lists nodes that turn on the spot by 15 deg.
+std::vector<MapNode> straight(std::size_t n, std::vector<std::size_t> turning = {}) {
+  std::vector<MapNode> nodes;
+  Pose2 p;
+  for (std::size_t i = 0; i < n; ++i) {
+    bool turn = false;
+    for (auto t : turning) turn = turn || t == i;
+    if (i > 0) p = turn ? p * Pose2{0.0, 0.0, 15.0 * kDeg} : p * Pose2{0.2, 0.0, 0.0};
+    nodes.push_back({static_cast<std::uint32_t>(i), static_cast<TimeUs>(i) * 400'000, p,
+                     turn ? NodeKind::turning : NodeKind::normal});
+  }
+  return nodes;
+}
+
+LocaliserConfig test_config() {
+  LocaliserConfig c;
+  c.T_base_camera = {0.05, 0.0, 0.0};
+  return c;
+}
+
+Localiser make(std::vector<MapNode> nodes, const LocaliserConfig& c = test_config()) {
+  auto l = Localiser::make(std::move(nodes), c);
+  EXPECT_TRUE(l.has_value()) << l.error().message;
+  return std::move(*l);
+}
+
+// Starts the localiser at `node` by global localisation with a clear best score there.
+void start_at(Localiser& l, std::size_t node, const Pose2& pose, TimeUs t_us = 0) {
+  const auto cand = l.global_candidates();
+  std::vector<CandidateMatch> m(cand.size());
+  for (std::size_t i = 0; i < m.size(); ++i) m[i].score = cand[i] == node ? 0.9 : 0.2;
+  const std::vector<std::uint32_t> copy(cand.begin(), cand.end());
+  auto r = l.localise(copy, m, pose, t_us);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_EQ(*r, node);
+}
+
+// Matches for the current window: score and theta per node, defaults elsewhere.
+std::vector<CandidateMatch> matches_for(const Localiser& l, double score = 0.05,
+                                        std::vector<std::pair<std::uint32_t, CandidateMatch>> set = {}) {
+  std::vector<CandidateMatch> m;
+  for (auto j : l.window()) {
+    CandidateMatch c;
+    c.score = score;
+    c.rho = score * 1000.0;
+    for (auto& [node, value] : set)
+      if (node == j) c = value;
+    m.push_back(c);
+  }
+  return m;
+}
+
+CandidateMatch cm(double score, double theta_rad = 0.0, double rho = 0.0) {
+  CandidateMatch c;
+  c.score = score;
+  c.theta_rad = theta_rad;
+  c.rho = rho;
+  return c;
+}
+
+TEST(Formulas, ProgressBeforeOnAndAfterTheSegment) {
+  const Eigen::Vector2d a{1.0, 1.0}, b{3.0, 1.0};
+  EXPECT_DOUBLE_EQ(Localiser::progress(a, b, {0.0, 2.0}), -0.5);
+  EXPECT_DOUBLE_EQ(Localiser::progress(a, b, {1.0, 1.0}), 0.0);
+  EXPECT_DOUBLE_EQ(Localiser::progress(a, b, {2.0, -4.0}), 0.5);  // the lateral part does not count
+  EXPECT_DOUBLE_EQ(Localiser::progress(a, b, {3.0, 1.0}), 1.0);
+  EXPECT_DOUBLE_EQ(Localiser::progress(a, b, {4.0, 1.0}), 1.5);
+  EXPECT_DOUBLE_EQ(Localiser::progress(a, a, {4.0, 1.0}), 0.0);  // degenerate: turning node
+  // Oblique segment: (0,0) -> (1,1), point (1,0): (1*1 + 1*0) / 2.
+  EXPECT_DOUBLE_EQ(Localiser::progress({0.0, 0.0}, {1.0, 1.0}, {1.0, 0.0}), 0.5);
+}
+
+TEST(Formulas, RotationAboutTheRobot) {
+  // Robot at (1, 2) facing +y, goal 1 m ahead. +90 deg about the robot puts the goal 1 m to its
+  // left, (0, 2), facing -x.
+  const Pose2 r = Localiser::rotate_about({1.0, 2.0, std::numbers::pi / 2}, {1.0, 3.0, std::numbers::pi / 2},
+                                          std::numbers::pi / 2);
+  EXPECT_NEAR(r.x_m, 0.0, 1e-12);
+  EXPECT_NEAR(r.y_m, 2.0, 1e-12);
+  EXPECT_NEAR(std::abs(r.yaw_rad), std::numbers::pi, 1e-12);
+  // Small angle: goal (1.2, 0) from the robot at (1, 0) by -0.1 rad.
+  const Pose2 s = Localiser::rotate_about({1.0, 0.0, 0.0}, {1.2, 0.0, 0.0}, -0.1);
+  EXPECT_NEAR(s.x_m, 1.0 + 0.2 * std::cos(0.1), 1e-12);
+  EXPECT_NEAR(s.y_m, -0.2 * std::sin(0.1), 1e-12);
+  EXPECT_NEAR(s.yaw_rad, -0.1, 1e-12);
+}
+
+TEST(Formulas, ScalingOfTheRobotToGoalVector) {
+  // |T| = 5: a shift of -1 scales by 4/5; the heading stays.
+  const Pose2 g = Localiser::scale_towards({0.0, 0.0, 1.0}, {3.0, 4.0, 0.5}, -1.0);
+  EXPECT_NEAR(g.x_m, 2.4, 1e-12);
+  EXPECT_NEAR(g.y_m, 3.2, 1e-12);
+  EXPECT_EQ(g.yaw_rad, 0.5);
+  const Pose2 far = Localiser::scale_towards({1.0, 1.0, 0.0}, {1.0, 3.0, 0.0}, 0.5);
+  EXPECT_NEAR(far.y_m, 3.5, 1e-12);
+  const Pose2 past = Localiser::scale_towards({1.0, 1.0, 0.0}, {1.0, 3.0, 0.0}, -7.0);  // never behind the robot
+  EXPECT_NEAR(past.x_m, 1.0, 1e-12);
+  EXPECT_NEAR(past.y_m, 1.0, 1e-12);
+}
+
+TEST(Formulas, AlongPathOffsetOnScoresAndRawRho) {
+  const std::vector<double> offsets{-1, 0, 1, 2};
+  double drho = 0.0;
+  // Scores: hat = {0, 0.2, 0.6, 0}; mean offset (0 * 0.2 + 1 * 0.6) / 0.8 = 0.75; minus u = 0.5.
+  ASSERT_TRUE(Localiser::along_path_offset(offsets, std::vector<double>{0.2, 0.5, 0.9, 0.1}, 0.3, 0.5, drho));
+  EXPECT_NEAR(drho, 0.25, 1e-12);
+  // Raw rho with rho_bar = 200: hat = {0, 100, 300, 0}: the same 0.75.
+  ASSERT_TRUE(Localiser::along_path_offset(offsets, std::vector<double>{100, 300, 500, 50}, 200.0, 0.0, drho));
+  EXPECT_NEAR(drho, 0.75, 1e-12);
+  // Equal weights on -1 and 2: mean 0.5.
+  ASSERT_TRUE(Localiser::along_path_offset(offsets, std::vector<double>{0.4, 0.1, 0.1, 0.4}, 0.1, 0.0, drho));
+  EXPECT_NEAR(drho, 0.5, 1e-12);
+  // Nothing above the threshold: no along-path correction.
+  EXPECT_FALSE(Localiser::along_path_offset(offsets, std::vector<double>{0.1, 0.2, 0.3, 0.1}, 0.3, 0.5, drho));
+}
+
+TEST(Config, Validation) {
+  EXPECT_TRUE(validate(LocaliserConfig{}).has_value());
+  LocaliserConfig c;
+  c.search_half_width = 0;
+  EXPECT_FALSE(validate(c).has_value());
+  c = {};
+  c.rho_bar = 5.0;  // fine on raw rho, not on the score
+  EXPECT_FALSE(validate(c).has_value());
+  c.threshold_on = AlongPathThreshold::raw;
+  EXPECT_TRUE(validate(c).has_value());
+  EXPECT_FALSE(Localiser::make({}, LocaliserConfig{}).has_value());
+}
+
+TEST(Localiser, OneCorrectionByHand) {
+  Localiser l = make(straight(20));
+  start_at(l, 5, {1.0, 0.0, 0.0});
+  ASSERT_EQ(l.goal().index, 6u);
+  // Camera 0.05 m ahead of the base at x = 1.0: u = 0.05 / 0.2 = 0.25.
+  // theta_5 = 0.1, theta_6 = 0.3: dtheta = 0.75 * 0.1 + 0.25 * 0.3 = 0.15.
+  // Scores 0.5 (node 5), 0.3 (node 6), 0.05 elsewhere, rho_bar 0.1 on scores: hat 0.4, 0.2, offsets
+  // 0 and 1: mean 1/3, drho = 1/3 - 1/4 = 1/12.
+  const auto m = matches_for(l, 0.05, {{5, cm(0.5, 0.1)}, {6, cm(0.3, 0.3)}});
+  EXPECT_EQ(l.update({1.0, 0.0, 0.0}, 50'000, m), LocaliserState::repeating);
+  const Correction& c = l.last_correction();
+  ASSERT_TRUE(c.applied);
+  EXPECT_NEAR(c.u, 0.25, 1e-12);
+  EXPECT_NEAR(c.dtheta_rad, 0.15, 1e-12);
+  EXPECT_NEAR(c.drho, 1.0 / 12.0, 1e-12);
+  EXPECT_NEAR(c.dt_s, 0.05, 1e-12);
+  EXPECT_NEAR(c.rotation_rad, -kK_theta * 0.15 * 0.05, 1e-15);
+  EXPECT_NEAR(c.shift_m, -kK_rho * (1.0 / 12.0) * 0.2 * 0.05, 1e-15);
+  EXPECT_EQ(c.best_node, 5u);
+  const double a = c.rotation_rad, d = 0.2 + c.shift_m;
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, 1.0 + d * std::cos(a), 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.y_m, d * std::sin(a), 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, a, 1e-12);
+}
+
+TEST(Localiser, RawRhoThreshold) {
+  LocaliserConfig cfg = test_config();
+  cfg.threshold_on = AlongPathThreshold::raw;
+  cfg.rho_bar = 1000.0;
+  Localiser l = make(straight(20), cfg);
+  start_at(l, 5, {1.0, 0.0, 0.0});
+  // Only node 7 (offset 2) passes rho_bar: drho = 2 - 0.25.
+  const auto m = matches_for(l, 0.05, {{5, cm(0.5, 0.0, 900.0)}, {6, cm(0.3, 0.0, 800.0)}, {7, cm(0.2, 0.0, 1500.0)}});
+  l.update({1.0, 0.0, 0.0}, 10'000, m);
+  ASSERT_TRUE(l.last_correction().applied);
+  EXPECT_NEAR(l.last_correction().drho, 1.75, 1e-12);
+}
+
+// Corrections from a constant offset over one second at `rate_hz`: the total rotation and the goal.
+Pose2 one_second_at(double rate_hz, double& total_rad) {
+  Localiser l = make(straight(20));
+  start_at(l, 5, {1.0, 0.0, 0.0});
+  total_rad = 0.0;
+  const int n = static_cast<int>(rate_hz);
+  for (int i = 1; i <= n; ++i) {
+    const auto m = matches_for(l, 0.05, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}});
+    l.update({1.0, 0.0, 0.0}, from_seconds(i / rate_hz), m);
+    EXPECT_TRUE(l.last_correction().applied);
+    total_rad += l.last_correction().rotation_rad;
+  }
+  return l.goal().T_odom_goal;
+}
+
+TEST(Localiser, GainsPerSecondDoNotDependOnTheFrameRate) {
+  double slow = 0.0, fast = 0.0;
+  const Pose2 a = one_second_at(100.0, slow), b = one_second_at(1000.0, fast);
+  // k * dtheta * 1 s = the paper's 300 corrections of g * dtheta.
+  EXPECT_NEAR(slow, -kK_theta * 0.1, 1e-12);
+  EXPECT_NEAR(fast, -kK_theta * 0.1, 1e-12);
+  EXPECT_NEAR(slow, -300 * 1.5e-3 * 0.1, 1e-12);
+  EXPECT_NEAR(a.x_m, b.x_m, 1e-9);
+  EXPECT_NEAR(a.y_m, b.y_m, 1e-9);
+  EXPECT_NEAR(a.yaw_rad, b.yaw_rad, 1e-12);
+}
+
+TEST(Localiser, LongGapsAreClampedToMaxDt) {
+  Localiser l = make(straight(20));
+  start_at(l, 5, {1.0, 0.0, 0.0});
+  l.update({1.0, 0.0, 0.0}, 5'000'000, matches_for(l, 0.05, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
+  EXPECT_NEAR(l.last_correction().dt_s, 0.1, 1e-12);
+}
+
+TEST(Localiser, NoCorrectionAtLowScoreTurningNodesOrOutsideTheSegment) {
+  {  // low score: the best of nodes k-1, k is below min_score
+    Localiser l = make(straight(20));
+    start_at(l, 5, {1.0, 0.0, 0.0});
+    l.update({1.0, 0.0, 0.0}, 10'000, matches_for(l, 0.05, {{5, cm(0.09, 0.1)}, {6, cm(0.08, 0.1)}, {8, cm(0.9)}}));
+    EXPECT_FALSE(l.last_correction().applied);
+    EXPECT_NEAR(l.goal().T_odom_goal.y_m, 0.0, 0.0);
+  }
+  {  // turning node
+    Localiser l = make(straight(20, {6}));
+    start_at(l, 5, {1.0, 0.0, 0.0});
+    ASSERT_TRUE(l.goal().stop);
+    l.update({1.0, 0.0, 0.0}, 10'000, matches_for(l, 0.5, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
+    EXPECT_FALSE(l.last_correction().applied);
+  }
+  {  // u < 0: camera behind goal k-1
+    Localiser l = make(straight(20));
+    start_at(l, 5, {1.0, 0.0, 0.0});
+    l.update({0.9, 0.0, 0.0}, 10'000, matches_for(l, 0.5, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
+    EXPECT_NEAR(l.last_correction().u, -0.25, 1e-12);
+    EXPECT_FALSE(l.last_correction().applied);
+  }
+  {  // u > 1: camera past goal k (the goal then advances)
+    Localiser l = make(straight(20));
+    start_at(l, 5, {1.0, 0.0, 0.0});
+    l.update({1.25, 0.0, 0.0}, 10'000, matches_for(l, 0.5, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
+    EXPECT_NEAR(l.last_correction().u, 1.5, 1e-12);
+    EXPECT_FALSE(l.last_correction().applied);
+    EXPECT_EQ(l.goal().index, 7u);
+  }
+  {  // wrong number of matches: skipped
+    Localiser l = make(straight(20));
+    start_at(l, 5, {1.0, 0.0, 0.0});
+    std::vector<CandidateMatch> two(2, cm(0.9, 0.1));
+    l.update({1.0, 0.0, 0.0}, 10'000, two);
+    EXPECT_FALSE(l.last_correction().applied);
+  }
+}
+
+std::vector<std::uint32_t> window_of(const Localiser& l) { return {l.window().begin(), l.window().end()}; }
+
+TEST(Localiser, WindowClampedAtBothEnds) {
+  Localiser l = make(straight(20));
+  start_at(l, 0, {});
+  EXPECT_EQ(l.goal().index, 1u);
+  EXPECT_EQ(window_of(l), (std::vector<std::uint32_t>{0, 1, 2, 3, 4, 5}));
+  start_at(l, 10, {});
+  EXPECT_EQ(window_of(l), (std::vector<std::uint32_t>{7, 8, 9, 10, 11, 12, 13, 14, 15}));
+  start_at(l, 17, {});
+  EXPECT_EQ(window_of(l), (std::vector<std::uint32_t>{14, 15, 16, 17, 18, 19}));
+}
+
+TEST(Localiser, GoalChainAdvancesWithinTheLookahead) {
+  Localiser l = make(straight(20));
+  // Odometry frame unrelated to the teach's: the chain is built from increments.
+  start_at(l, 5, {10.0, 5.0, std::numbers::pi / 2});
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, 10.0, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.y_m, 5.2, 1e-12);
+  EXPECT_FALSE(l.goal().stop);
+  EXPECT_EQ(l.advance({10.0, 5.06, std::numbers::pi / 2}), LocaliserState::repeating);  // 0.14 m > 0.13 m
+  EXPECT_EQ(l.goal().index, 6u);
+  l.advance({10.0, 5.08, std::numbers::pi / 2 + 6.0 * kDeg});  // close enough, heading off by 6 deg
+  EXPECT_EQ(l.goal().index, 6u);
+  l.advance({10.0, 5.08, std::numbers::pi / 2 + 4.0 * kDeg});
+  EXPECT_EQ(l.goal().index, 7u);
+  EXPECT_NEAR(l.previous_goal().y_m, 5.2, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, 10.0, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.y_m, 5.4, 1e-12);
+  EXPECT_EQ(window_of(l), (std::vector<std::uint32_t>{3, 4, 5, 6, 7, 8, 9, 10, 11}));
+}
+
+TEST(Localiser, TurningGoalsAreReachedAtThePose) {
+  Localiser l = make(straight(20, {6, 7}));
+  start_at(l, 5, {1.0, 0.0, 0.0});
+  ASSERT_TRUE(l.goal().stop);
+  EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, 15.0 * kDeg, 1e-12);
+  l.advance({1.0, 0.0, 8.0 * kDeg});  // at the position, heading 7 deg short
+  EXPECT_EQ(l.goal().index, 6u);
+  l.advance({1.0, 0.0, 11.0 * kDeg});
+  EXPECT_EQ(l.goal().index, 7u);
+  EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, 30.0 * kDeg, 1e-12);
+  l.advance({1.11, 0.0, 30.0 * kDeg});  // heading right but 0.11 m away: no lookahead for turning goals
+  EXPECT_EQ(l.goal().index, 7u);
+  l.advance({1.05, 0.0, 30.0 * kDeg});
+  EXPECT_EQ(l.goal().index, 8u);
+  EXPECT_FALSE(l.goal().stop);
+}
+
+TEST(Localiser, GlobalLocalisationPicksTheBestAndRefusesBelowThreshold) {
+  Localiser l = make(straight(10));
+  const auto cand = l.global_candidates();
+  ASSERT_EQ(cand.size(), 10u);
+  const std::vector<std::uint32_t> all(cand.begin(), cand.end());
+  std::vector<CandidateMatch> m(10, cm(0.1));
+  m[3] = cm(0.25);
+  m[7] = cm(0.29);
+  auto refused = l.localise(all, m, {}, 0);
+  ASSERT_FALSE(refused.has_value());
+  EXPECT_EQ(refused.error().code, ErrorCode::state);
+  EXPECT_NE(refused.error().message.find("node 7"), std::string::npos) << refused.error().message;
+  EXPECT_EQ(l.state(), LocaliserState::idle);
+  m[3] = cm(0.61);
+  auto ok = l.localise(all, m, {}, 0);
+  ASSERT_TRUE(ok.has_value());
+  EXPECT_EQ(*ok, 3u);
+  EXPECT_EQ(l.state(), LocaliserState::repeating);
+  EXPECT_EQ(l.goal().index, 4u);
+  EXPECT_FALSE(l.localise(all, std::vector<CandidateMatch>(3), {}, 0).has_value());  // size mismatch
+}
+
+TEST(Localiser, LostAfterTheDistanceAndResumeInAWindow) {
+  Localiser l = make(straight(100));
+  start_at(l, 10, {2.0, 0.0, 0.0});
+  // Weak matches (0.05 < lost_score 0.08) while driving 0.1 m per frame.
+  double x = 2.0;
+  for (int i = 1; i <= 9; ++i) {
+    x += 0.1;
+    EXPECT_EQ(l.update({x, 0.0, 0.0}, i * 100'000, matches_for(l, 0.05)), LocaliserState::repeating) << i;
+  }
+  // A good frame resets the distance.
+  l.update({x, 0.0, 0.0}, 1'000'000, matches_for(l, 0.5));
+  for (int i = 1; i <= 9; ++i) {
+    x += 0.1;
+    EXPECT_EQ(l.update({x, 0.0, 0.0}, 1'000'000 + i * 100'000, matches_for(l, 0.05)), LocaliserState::repeating);
+  }
+  x += 0.1;
+  EXPECT_EQ(l.update({x, 0.0, 0.0}, 2'000'000, matches_for(l, 0.05)), LocaliserState::lost);
+  // Lost: further frames change nothing.
+  EXPECT_EQ(l.update({x + 1.0, 0.0, 0.0}, 2'100'000, matches_for(l, 0.5)), LocaliserState::lost);
+  // Resume: localise in a window of +-20 nodes around the last goal.
+  const std::size_t k = l.goal().index;
+  const auto cand = l.relocalise_candidates();
+  ASSERT_EQ(cand.size(), 41u);
+  EXPECT_EQ(cand.front(), k - 20);
+  EXPECT_EQ(cand.back(), k + 20);
+  const std::vector<std::uint32_t> win(cand.begin(), cand.end());
+  std::vector<CandidateMatch> m(win.size(), cm(0.1));
+  m[25] = cm(0.7);
+  auto r = l.localise(win, m, {x, 0.0, 0.0}, 2'200'000);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(*r, k + 5);
+  EXPECT_EQ(l.state(), LocaliserState::repeating);
+}
+
+TEST(Localiser, FinishesAtTheEndOfTheRoute) {
+  Localiser l = make(straight(10));
+  start_at(l, 8, {1.6, 0.0, 0.0});
+  EXPECT_EQ(l.goal().index, 9u);
+  EXPECT_TRUE(l.goal().stop);                                           // the last goal is driven to
+  EXPECT_EQ(l.advance({1.68, 0.0, 0.0}), LocaliserState::repeating);    // 0.12 m: no lookahead at the end
+  EXPECT_EQ(l.advance({1.75, 0.0, 0.0}), LocaliserState::finished);
+  start_at(l, 9, {});
+  EXPECT_EQ(l.state(), LocaliserState::finished);
+}
+
+TEST(Localiser, CircularRoutesWrap) {
+  // Twelve nodes on a circle of radius 1 (a closed route); every increment is the same.
+  std::vector<MapNode> nodes;
+  for (std::uint32_t i = 0; i < 12; ++i) {
+    const double a = 2.0 * std::numbers::pi * i / 12.0;
+    nodes.push_back({i, i * 100'000, {std::cos(a), std::sin(a), wrap_angle(a + std::numbers::pi / 2)}, NodeKind::normal});
+  }
+  LocaliserConfig cfg = test_config();
+  cfg.circular = true;
+  Localiser l = make(nodes, cfg);
+  const Pose2 start{5.0, -1.0, 0.3};
+  start_at(l, 11, start);
+  EXPECT_EQ(l.goal().index, 0u);
+  EXPECT_FALSE(l.goal().stop);
+  const Pose2 want = start * (nodes[0].T_odom_base.inverse() * nodes[1].T_odom_base);
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, want.x_m, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.y_m, want.y_m, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, want.yaw_rad, 1e-12);
+  EXPECT_EQ(window_of(l), (std::vector<std::uint32_t>{8, 9, 10, 11, 0, 1, 2, 3, 4}));
+  // The wrapped window's k-1 is node 11: its theta drives the lateral correction (u ~ 0 here).
+  const auto m = matches_for(l, 0.05, {{11, cm(0.5, 0.2)}, {0, cm(0.5, 0.0)}});
+  l.update(start, 10'000, m);
+  ASSERT_TRUE(l.last_correction().applied);
+  const double u = l.last_correction().u;
+  EXPECT_GT(u, 0.0);
+  EXPECT_LT(u, 0.2);
+  EXPECT_NEAR(l.last_correction().dtheta_rad, (1.0 - u) * 0.2, 1e-12);
+  // Driving on, node 0 is followed by node 1, not the end (the goal itself as the pose: aliasing is fine).
+  l.advance(l.goal().T_odom_goal);
+  EXPECT_EQ(l.goal().index, 1u);
+  EXPECT_EQ(l.state(), LocaliserState::repeating);
+}
+
+}  // namespace
+}  // namespace evtr
