@@ -26,6 +26,8 @@ std::vector<NccTeach> prepare_all(const NccMatcher& m, const std::vector<FloatIm
   return out;
 }
 
+std::size_t area_of(int w, int h) { return static_cast<std::size_t>(w) * static_cast<std::size_t>(h); }
+
 template <class T>
 std::vector<const T*> pointers(const std::vector<T>& v) {
   std::vector<const T*> p;
@@ -79,6 +81,66 @@ TEST(Ncc, EqualsNaivePearsonOnRandomImages) {
   expect_equal_to_naive(116, 44, 3, true);  // even width: 117 offsets
   for (const auto& [w, h] : {std::pair{1, 1}, {2, 3}, {11, 5}, {30, 1}}) {
     expect_equal_to_naive(w, h, static_cast<std::uint32_t>(w * h), false);
+  }
+}
+
+// QVPR/teach-repeat's normxcorr2_horizontal_sweep written out per offset, quirks included: the
+// padded teach image made positive (minus its minimum when that is negative, padding included)
+// and window sums that leave out each window's first column, over n = h W.
+void their_sweep(const FloatImage& query, const FloatImage& teach, std::vector<double>& curve_d_order) {
+  const int w = query.width, h = query.height, half = w / 2, wp = w + 2 * half, len = 2 * half + 1;
+  std::vector<double> ref(area_of(wp, h), 0.0);
+  double lowest = 0.0;
+  for (int r = 0; r < h; ++r)
+    for (int x = 0; x < w; ++x) {
+      ref[static_cast<std::size_t>(r * wp + x + half)] = teach.at(x, r);
+      lowest = std::min(lowest, static_cast<double>(teach.at(x, r)));
+    }
+  for (double& v : ref) v -= lowest;
+  double qmean = 0.0;
+  for (const float v : query.data) qmean += v;
+  qmean /= static_cast<double>(query.data.size());
+  double qq = 0.0;
+  for (const float v : query.data) qq += (v - qmean) * (v - qmean);
+  const double n = static_cast<double>(w) * h;
+  curve_d_order.assign(static_cast<std::size_t>(len), 0.0);
+  for (int i = 0; i < len; ++i) {
+    double num = 0.0, s1 = 0.0, s2 = 0.0;
+    for (int r = 0; r < h; ++r)
+      for (int x = 0; x < w; ++x) {
+        const double t = ref[static_cast<std::size_t>(r * wp + i + x)];
+        num += t * (query.at(x, r) - qmean);
+        if (x > 0) {
+          s1 += t;
+          s2 += t * t;
+        }
+      }
+    curve_d_order[static_cast<std::size_t>(len - 1 - i)] = num / std::sqrt((s2 - s1 * s1 / n) * qq);
+  }
+}
+
+TEST(Ncc, TeachRepeatWindowSumsReproduceTheirCode) {
+  std::vector<std::int64_t> scratch;
+  for (const int w : {115, 116, 21}) {
+    auto m = NccMatcher::make({.width = w, .height = 44, .teach_repeat_window_sums = true});
+    ASSERT_TRUE(m);
+    FloatImage teach, query;
+    patch_normalise(test::random_bytes(w, 44, static_cast<std::uint32_t>(w)), w, 44, 9, teach, scratch);
+    patch_normalise(test::random_bytes(w, 44, static_cast<std::uint32_t>(w + 1)), w, 44, 9, query, scratch);
+    for (const FloatImage& q : {query, test::shift_image(teach, 5)}) {
+      auto t = m->prepare(teach);
+      ASSERT_TRUE(t);
+      const NccTeach* cands[] = {&*t};
+      std::vector<CandidateMatch> out;
+      CorrelationCurves curves;
+      ASSERT_TRUE(m->match(q, cands, out, &curves));
+      std::vector<double> theirs;
+      their_sweep(q, teach, theirs);
+      const auto ours = curves.curve(0);
+      double worst = 0.0;
+      for (std::size_t i = 0; i < theirs.size(); ++i) worst = std::max(worst, std::abs(ours[i] - theirs[i]));
+      EXPECT_LE(worst, 1e-5) << "w " << w;
+    }
   }
 }
 

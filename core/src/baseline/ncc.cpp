@@ -128,6 +128,8 @@ Result<NccTeach> NccMatcher::prepare(const FloatImage& teach) const {
     t.col_sum[x + 1] = t.col_sum[x] + s1;
     t.col_sq_sum[x + 1] = t.col_sq_sum[x] + s2;
   }
+  const float lowest = teach.data.empty() ? 0.0f : *std::min_element(teach.data.begin(), teach.data.end());
+  t.positive_shift = lowest < 0.0f ? -static_cast<double>(lowest) : 0.0;
   return t;
 }
 
@@ -152,11 +154,21 @@ void NccMatcher::sweep(const NccTeach& teach, std::span<float> curve) noexcept {
     // adds nothing to the sums but counts in n.
     const auto a = static_cast<std::size_t>(std::max(0, i - half_)), b = static_cast<std::size_t>(std::min(w, i - half_ + w));
     const double s1 = teach.col_sum[b] - teach.col_sum[a];
-    const double s2 = teach.col_sq_sum[b] - teach.col_sq_sum[a];
     // Pearson: sum (T - mean_T) (Q - mean_Q). Q is already centred; the mean_T term removes what
     // the float rounding of the centred query leaves of its sum.
     const double num = cross_[static_cast<std::size_t>(i)] - s1 / n * query_sum0_;
-    const double var = s2 - s1 * s1 / n;
+    // Their cumsum[W - 1 + i] - cumsum[i] sums padded columns i + 1 .. i + W - 1 (still over n).
+    const std::size_t va = config_.teach_repeat_window_sums ? static_cast<std::size_t>(std::clamp(i + 1 - half_, 0, w)) : a;
+    const std::size_t vb = std::max(va, b);
+    double v1 = teach.col_sum[vb] - teach.col_sum[va];
+    double v2 = teach.col_sq_sum[vb] - teach.col_sq_sum[va];
+    if (config_.teach_repeat_window_sums) {
+      // Over W - 1 columns the value is no longer shift invariant: add theirs (padding included).
+      const double c = teach.positive_shift, m = static_cast<double>(h) * static_cast<double>(w - 1);
+      v2 += 2.0 * c * v1 + c * c * m;
+      v1 += c * m;
+    }
+    const double var = v2 - v1 * v1 / n;
     const double den2 = var * query_energy_;
     // Flat teach window or flat query: theirs divides by zero (NaN, or +-inf); no correlation here.
     const double ncc = den2 > 0.0 ? num / std::sqrt(den2) : 0.0;

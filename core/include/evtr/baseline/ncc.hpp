@@ -30,6 +30,10 @@ struct NccConfig {
   int height = 44;  ///< rows
   double fov_rad = 70.0 * std::numbers::pi / 180.0;  ///< horizontal field of view of the camera
   bool subpixel = false;    ///< theta from the parabolic sub-pixel offset (theirs: the integer one)
+  /// Reproduce QVPR/teach-repeat's denominator exactly: its running sums leave out each window's
+  /// first column (an off-by-one in running_horizontal_sum_patch), which also makes the value
+  /// depend on the constant it adds to make the padded teach image positive. Off: exact Pearson.
+  bool teach_repeat_window_sums = false;
   int max_candidates = 64;  ///< most candidates per match (2 sr + 1 for the localiser)
 };
 
@@ -38,6 +42,7 @@ struct NccTeach {
   FloatImage image;               ///< patch-normalised teach image
   std::vector<double> col_sum;    ///< prefix sums of the column sums (width + 1), for window sums
   std::vector<double> col_sq_sum; ///< prefix sums of the column sums of squares
+  double positive_shift = 0.0;    ///< -min(0, min value): the constant theirs adds to make the padded image positive
 };
 
 /// Per-offset Pearson NCC by direct two-pass recomputation of every window; O(S h W^2) with large
