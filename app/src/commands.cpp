@@ -39,6 +39,7 @@ void register_all(CLI::App& app, Registry& registry) {
   register_bench(app, registry);
   register_config(app, registry);
   register_sim(app, registry);
+  register_map(app, registry);
 }
 
 void register_config(CLI::App& app, Registry& registry) {

@@ -44,6 +44,7 @@ void register_match(CLI::App& app, Registry& registry);    ///< evtr match
 void register_bench(CLI::App& app, Registry& registry);    ///< evtr bench
 void register_config(CLI::App& app, Registry& registry);   ///< evtr config
 void register_sim(CLI::App& app, Registry& registry);      ///< evtr sim render / record
+void register_map(CLI::App& app, Registry& registry);      ///< evtr map info / validate / build
 /// evtr bench sim: call with the `bench` subcommand (app/src/cmd_sim.cpp).
 void register_bench_sim(CLI::App& bench, Registry& registry);
 

@@ -296,14 +296,14 @@ class Scanner {
     }
     unknown_keys(root, "");
     if (report.errors() != errors_before) {
-      params_ok_ = false;
+      geometry_ok_ = false;
       return true;  // nodes.csv can still be checked
     }
     for (const auto& [key, why] : parameter_problems(p)) {
+      if (key == "frames.width" || key == "frames.height" || key.starts_with("sensor.")) geometry_ok_ = false;
       const auto it = lines_.find(key);
       error("map.yaml", it == lines_.end() ? 0 : it->second, fmt::format("{}: {}", key, why));
     }
-    params_ok_ = report.errors() == errors_before;
     return true;
   }
 
@@ -339,7 +339,6 @@ class Scanner {
           error("nodes.csv", line_no, "last line has no end of line although map.yaml says complete: true");
         else
           warning("nodes.csv", line_no, "torn last line (the teach was interrupted while writing it): ignored");
-        torn_ = true;
         break;
       }
       std::vector<std::string_view> f;
@@ -405,7 +404,7 @@ class Scanner {
         map.frames.emplace_back();
         continue;
       }
-      if (params_ok_ && (frame->width != map.parameters.frame.width || frame->height != map.parameters.frame.height))
+      if (geometry_ok_ && (frame->width != map.parameters.frame.width || frame->height != map.parameters.frame.height))
         error(rel, 0, fmt::format("frame is {}x{} but map.yaml says {}x{} (frames.width line {})", frame->width,
                                   frame->height, map.parameters.frame.width, map.parameters.frame.height,
                                   lines_["frames.width"]));
@@ -455,8 +454,7 @@ class Scanner {
 
   fs::path dir_;
   bool frames_;
-  bool params_ok_ = true;
-  bool torn_ = false;
+  bool geometry_ok_ = true;  // map.yaml's frame size is usable for checking the frames
   std::map<std::string, std::set<std::string>> known_;  // keys read per section, for unknown-key warnings
   std::map<std::string, int> lines_;                    // "frames.width" -> line in map.yaml
   std::vector<int> node_lines_;                         // nodes.csv line of each parsed node

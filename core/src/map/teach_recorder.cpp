@@ -39,7 +39,9 @@ Result<bool> TeachRecorder::add(FrameView frame, const Pose2& T_odom_base, TimeU
   if (last_) {
     const double moved_m = (T_odom_base.t() - last_->T_odom_base.t()).norm();
     const double turned_rad = std::fabs(wrap_angle(T_odom_base.yaw_rad - last_->T_odom_base.yaw_rad));
-    if (moved_m < config_.delta_d_m && turned_rad < config_.delta_alpha_rad) {
+    // The tolerances let a trajectory sampled right at a step (0.2 m = 20 x 1 cm) land on it
+    // despite rounding, instead of one sample later.
+    if (moved_m < config_.delta_d_m - 1e-9 && turned_rad < config_.delta_alpha_rad - 1e-9) {
       started_ = true;
       last_t_us_ = t_us;
       return false;
