@@ -20,3 +20,58 @@ match:
   fov_deg: 70  # horizontal field of view of the lens, degrees
   subpixel: false  # angles from the parabolic sub-pixel offset
   method: fast  # fast, reference, concatenated or naive
+# repeat localiser (paper III-C, docs/repeat.md)
+repeat:
+  search_half_width: 4  # s: nodes matched on either side of the goal
+  g_theta: 0.0015  # lateral gain per correction (paper); applied as g_theta * paper_rate_hz per second
+  g_rho: 1.5e-05  # along-path gain per correction (paper); applied as g_rho * paper_rate_hz per second
+  paper_rate_hz: 300  # correction rate the paper's gains belong to
+  max_correction_dt_s: 0.1  # longest time one correction integrates over, s
+  lookahead_fraction: 0.65  # a goal is reached within this times Delta_d
+  goal_heading_tolerance_deg: 5  # and with the heading within this, degrees
+  turning_tolerance_m: 0.1  # turning and final goals are reached within this, m
+  camera_x_m: 0.2  # camera position on the base, forwards, m
+  camera_y_m: 0  # camera position on the base, to the left, m
+  min_score: 0.1  # no correction below this best normalised score
+  threshold_on: score  # score (normalised) or raw (rho, as the paper): what rho_bar applies to
+  rho_bar: 0.1  # along-path noise threshold (Eq. 8)
+  global_min_score: 0.3  # global localisation refuses to start below this best score
+  relocalise_half_width: 20  # nodes searched either side when resuming from lost
+  lost_score: 0.08  # below this best score the robot may be lost ...
+  lost_distance_m: 1  # ... once it has travelled this far, m
+# controllers
+control:
+  controller: smc  # smc (Nourizadeh, the paper's) or polar (Dall'Osto)
+  speed_mps: 0.5  # repeat speed, m/s (the paper: 0.3-1.7)
+  # what the controllers may command
+  limits:
+    v_max_mps: 2.5  # |v| limit, m/s
+    w_max_radps: 2.5  # |w| limit, rad/s
+    a_max_mps2: 1  # |dv/dt| limit, m/s^2
+    alpha_max_radps2: 3  # |dw/dt| limit, rad/s^2
+  # polar drive-to-pose controller (Dall'Osto et al.)
+  polar:
+    k_rho: 0.5  # v = k_rho * distance
+    k_alpha: 5  # w gain on the bearing of the goal
+    k_beta: -3  # w gain on the goal heading seen along the bearing (negative)
+    turn_radius_m: 0.1  # closer than this: turn on the spot, m
+    k_turn: 7  # w = k_turn * heading error when turning on the spot
+    min_w_radps: 0.15  # slowest turn on the spot, rad/s
+  # sliding mode controller (Nourizadeh et al.; Jackal values)
+  smc:
+    c1: 0.26038  # identified dynamics: dv/dt = (c3 w^2 - c4 v + v_r) / c1
+    c2: 0.25095  # dw/dt = (-c5 v w - c6 w + w_r) / c2
+    c3: -0.00049969  # see c1
+    c4: 0.99646  # see c1
+    c5: 0.002629  # see c2
+    c6: 1.0768  # see c2
+    uncertainty: 0  # relative bound on c1..c6 for the robust terms
+    x0_m: 0.05  # instantaneous centre of rotation, x in the base frame, m
+    x0_min_m: -0.12  # lower bound of x0 (negative), m
+    x0_max_m: 0.15  # upper bound of x0, m
+    lambda1: 1.2  # surface s1 constant
+    lambda2: 2.6  # surface s2 constant
+    k1: 6.5  # robustness gain of v
+    k2: 9.5  # robustness gain of w
+    phi1: 3.5  # boundary layer of sat(s1 / phi1)
+    phi2: 2.5  # boundary layer of sat(s2 / phi2)

@@ -5,11 +5,21 @@
 #include <set>
 #include <sstream>
 #include <type_traits>
+#include <utility>
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 namespace evtr::app {
+
+// Sections that are core structs (namespace evtr) are not found by argument-dependent lookup from
+// Reader / Writer, so they are declared before them.
+template <class V>
+void visit(VelocityLimits& c, V& v);
+template <class V>
+void visit(PolarConfig& c, V& v);
+template <class V>
+void visit(SmcConfig& c, V& v);
 
 namespace {
 
@@ -25,6 +35,8 @@ std::string enum_name(CorrelationMethod m) {
   }
   return "fast";
 }
+std::string enum_name(AlongPathThreshold t) { return t == AlongPathThreshold::score ? "score" : "raw"; }
+std::string enum_name(ControllerKind k) { return k == ControllerKind::smc ? "smc" : "polar"; }
 
 template <class E>
 bool enum_parse(const std::string& s, E& out) {
@@ -34,6 +46,12 @@ bool enum_parse(const std::string& s, E& out) {
   } else if constexpr (std::is_same_v<E, FrameValues>) {
     if (s == "zero_one") { out = FrameValues::zero_one; return true; }
     if (s == "signed") { out = FrameValues::signed_pm1; return true; }
+  } else if constexpr (std::is_same_v<E, AlongPathThreshold>) {
+    if (s == "score") { out = AlongPathThreshold::score; return true; }
+    if (s == "raw") { out = AlongPathThreshold::raw; return true; }
+  } else if constexpr (std::is_same_v<E, ControllerKind>) {
+    if (s == "smc") { out = ControllerKind::smc; return true; }
+    if (s == "polar") { out = ControllerKind::polar; return true; }
   } else {
     for (auto m : {CorrelationMethod::fast, CorrelationMethod::reference, CorrelationMethod::concatenated,
                    CorrelationMethod::naive}) {
@@ -47,6 +65,8 @@ template <class E>
 std::string enum_choices() {
   if constexpr (std::is_same_v<E, WindowKind>) return "count, time";
   else if constexpr (std::is_same_v<E, FrameValues>) return "zero_one, signed";
+  else if constexpr (std::is_same_v<E, AlongPathThreshold>) return "score, raw";
+  else if constexpr (std::is_same_v<E, ControllerKind>) return "smc, polar";
   else return "fast, reference, concatenated, naive";
 }
 
@@ -182,11 +202,76 @@ void visit(MatchSection& c, V& v) {
   v.field("method", c.method, "fast, reference, concatenated or naive");
 }
 template <class V>
+void visit(RepeatSection& c, V& v) {
+  v.field("search_half_width", c.search_half_width, "s: nodes matched on either side of the goal");
+  v.field("g_theta", c.g_theta, "lateral gain per correction (paper); applied as g_theta * paper_rate_hz per second");
+  v.field("g_rho", c.g_rho, "along-path gain per correction (paper); applied as g_rho * paper_rate_hz per second");
+  v.field("paper_rate_hz", c.paper_rate_hz, "correction rate the paper's gains belong to");
+  v.field("max_correction_dt_s", c.max_correction_dt_s, "longest time one correction integrates over, s");
+  v.field("lookahead_fraction", c.lookahead_fraction, "a goal is reached within this times Delta_d");
+  v.field("goal_heading_tolerance_deg", c.goal_heading_tolerance_deg, "and with the heading within this, degrees");
+  v.field("turning_tolerance_m", c.turning_tolerance_m, "turning and final goals are reached within this, m");
+  v.field("camera_x_m", c.camera_x_m, "camera position on the base, forwards, m");
+  v.field("camera_y_m", c.camera_y_m, "camera position on the base, to the left, m");
+  v.field("min_score", c.min_score, "no correction below this best normalised score");
+  v.field("threshold_on", c.threshold_on, "score (normalised) or raw (rho, as the paper): what rho_bar applies to");
+  v.field("rho_bar", c.rho_bar, "along-path noise threshold (Eq. 8)");
+  v.field("global_min_score", c.global_min_score, "global localisation refuses to start below this best score");
+  v.field("relocalise_half_width", c.relocalise_half_width, "nodes searched either side when resuming from lost");
+  v.field("lost_score", c.lost_score, "below this best score the robot may be lost ...");
+  v.field("lost_distance_m", c.lost_distance_m, "... once it has travelled this far, m");
+}
+template <class V>
+void visit(VelocityLimits& c, V& v) {
+  v.field("v_max_mps", c.v_max_mps, "|v| limit, m/s");
+  v.field("w_max_radps", c.w_max_radps, "|w| limit, rad/s");
+  v.field("a_max_mps2", c.a_max_mps2, "|dv/dt| limit, m/s^2");
+  v.field("alpha_max_radps2", c.alpha_max_radps2, "|dw/dt| limit, rad/s^2");
+}
+template <class V>
+void visit(PolarConfig& c, V& v) {
+  v.field("k_rho", c.k_rho, "v = k_rho * distance");
+  v.field("k_alpha", c.k_alpha, "w gain on the bearing of the goal");
+  v.field("k_beta", c.k_beta, "w gain on the goal heading seen along the bearing (negative)");
+  v.field("turn_radius_m", c.turn_radius_m, "closer than this: turn on the spot, m");
+  v.field("k_turn", c.k_turn, "w = k_turn * heading error when turning on the spot");
+  v.field("min_w_radps", c.min_w_radps, "slowest turn on the spot, rad/s");
+}
+template <class V>
+void visit(SmcConfig& c, V& v) {
+  v.field("c1", c.c1, "identified dynamics: dv/dt = (c3 w^2 - c4 v + v_r) / c1");
+  v.field("c2", c.c2, "dw/dt = (-c5 v w - c6 w + w_r) / c2");
+  v.field("c3", c.c3, "see c1");
+  v.field("c4", c.c4, "see c1");
+  v.field("c5", c.c5, "see c2");
+  v.field("c6", c.c6, "see c2");
+  v.field("uncertainty", c.uncertainty, "relative bound on c1..c6 for the robust terms");
+  v.field("x0_m", c.x0_m, "instantaneous centre of rotation, x in the base frame, m");
+  v.field("x0_min_m", c.x0_min_m, "lower bound of x0 (negative), m");
+  v.field("x0_max_m", c.x0_max_m, "upper bound of x0, m");
+  v.field("lambda1", c.lambda1, "surface s1 constant");
+  v.field("lambda2", c.lambda2, "surface s2 constant");
+  v.field("k1", c.k1, "robustness gain of v");
+  v.field("k2", c.k2, "robustness gain of w");
+  v.field("phi1", c.phi1, "boundary layer of sat(s1 / phi1)");
+  v.field("phi2", c.phi2, "boundary layer of sat(s2 / phi2)");
+}
+template <class V>
+void visit(ControlSection& c, V& v) {
+  v.field("controller", c.controller, "smc (Nourizadeh, the paper's) or polar (Dall'Osto)");
+  v.field("speed_mps", c.speed_mps, "repeat speed, m/s (the paper: 0.3-1.7)");
+  v.section("limits", c.limits, "what the controllers may command");
+  v.section("polar", c.polar, "polar drive-to-pose controller (Dall'Osto et al.)");
+  v.section("smc", c.smc, "sliding mode controller (Nourizadeh et al.; Jackal values)");
+}
+template <class V>
 void visit(Config& c, V& v) {
   v.field("log_level", c.log_level, "trace, debug, info, warn, error or off");
   v.section("events", c.events, "reading recordings");
   v.section("frames", c.frames, "event frames (paper III-A)");
   v.section("match", c.match, "frame matching (paper III-C, III-E)");
+  v.section("repeat", c.repeat, "repeat localiser (paper III-C, docs/repeat.md)");
+  v.section("control", c.control, "controllers");
 }
 
 MatchConfig Config::match_config() const noexcept {
@@ -197,6 +282,41 @@ MatchConfig Config::match_config() const noexcept {
   m.subpixel = match.subpixel;
   m.method = match.method;
   return m;
+}
+
+LocaliserConfig Config::localiser_config(double goal_spacing_m, bool circular) const noexcept {
+  LocaliserConfig l;
+  l.search_half_width = repeat.search_half_width;
+  l.g_theta = repeat.g_theta;
+  l.g_rho = repeat.g_rho;
+  l.paper_rate_hz = repeat.paper_rate_hz;
+  l.max_correction_dt_s = repeat.max_correction_dt_s;
+  l.goal_spacing_m = goal_spacing_m;
+  l.lookahead_fraction = repeat.lookahead_fraction;
+  l.goal_heading_tolerance_rad = repeat.goal_heading_tolerance_deg * std::numbers::pi / 180.0;
+  l.turning_tolerance_m = repeat.turning_tolerance_m;
+  l.T_base_camera = {repeat.camera_x_m, repeat.camera_y_m, 0.0};
+  l.min_score = repeat.min_score;
+  l.threshold_on = repeat.threshold_on;
+  l.rho_bar = repeat.rho_bar;
+  l.global_min_score = repeat.global_min_score;
+  l.relocalise_half_width = repeat.relocalise_half_width;
+  l.lost_score = repeat.lost_score;
+  l.lost_distance_m = repeat.lost_distance_m;
+  l.circular = circular;
+  return l;
+}
+
+PolarConfig Config::polar_config() const noexcept {
+  PolarConfig p = control.polar;
+  p.speed_mps = control.speed_mps;
+  return p;
+}
+
+SmcConfig Config::smc_config() const noexcept {
+  SmcConfig p = control.smc;
+  p.speed_mps = control.speed_mps;
+  return p;
 }
 
 OpenOptions Config::open_options() const noexcept {
@@ -225,6 +345,34 @@ Result<void> validate(const Config& c, const std::string& name) {
     return bad("frames.time_stride_us", "must be 1..time_window_us");
   if (c.match.compress < 1 || c.match.compress > 320) return bad("match.compress", "must be 1..320");
   if (!(c.match.fov_deg > 0.0 && c.match.fov_deg < 360.0)) return bad("match.fov_deg", "must be in (0, 360)");
+  if (!(c.repeat.goal_heading_tolerance_deg > 0.0 && c.repeat.goal_heading_tolerance_deg <= 180.0))
+    return bad("repeat.goal_heading_tolerance_deg", "must be in (0, 180]");
+  if (auto ok = evtr::validate(c.localiser_config(0.2, false)); !ok)
+    return fail(ErrorCode::invalid_argument, fmt::format("{}: repeat.{}", name, ok.error().message));
+  const auto& k = c.control;
+  const std::initializer_list<std::pair<const char*, double>> limits{
+      {"control.limits.v_max_mps", k.limits.v_max_mps},
+      {"control.limits.w_max_radps", k.limits.w_max_radps},
+      {"control.limits.a_max_mps2", k.limits.a_max_mps2},
+      {"control.limits.alpha_max_radps2", k.limits.alpha_max_radps2}};
+  for (const auto& [key, value] : limits)
+    if (!(value > 0.0 && value < 100.0)) return bad(key, "must be in (0, 100)");
+  if (!(k.speed_mps > 0.0 && k.speed_mps <= k.limits.v_max_mps))
+    return bad("control.speed_mps", "must be in (0, control.limits.v_max_mps]");
+  if (!(k.polar.k_rho > 0.0)) return bad("control.polar.k_rho", "must be > 0");
+  if (!(k.polar.k_alpha > k.polar.k_rho)) return bad("control.polar.k_alpha", "must be > k_rho (stability)");
+  if (!(k.polar.k_beta < 0.0)) return bad("control.polar.k_beta", "must be < 0 (stability)");
+  if (!(k.polar.turn_radius_m >= 0.0)) return bad("control.polar.turn_radius_m", "must be >= 0");
+  if (!(k.polar.k_turn > 0.0)) return bad("control.polar.k_turn", "must be > 0");
+  if (!(k.polar.min_w_radps >= 0.0)) return bad("control.polar.min_w_radps", "must be >= 0");
+  if (!(k.smc.c1 > 0.0)) return bad("control.smc.c1", "must be > 0");
+  if (!(k.smc.c2 > 0.0)) return bad("control.smc.c2", "must be > 0");
+  if (!(k.smc.uncertainty >= 0.0 && k.smc.uncertainty < 1.0)) return bad("control.smc.uncertainty", "must be in [0, 1)");
+  if (!(k.smc.x0_min_m < 0.0)) return bad("control.smc.x0_min_m", "must be < 0");
+  if (!(k.smc.x0_min_m <= k.smc.x0_m && k.smc.x0_m <= k.smc.x0_max_m))
+    return bad("control.smc.x0_m", "must be in [x0_min_m, x0_max_m]");
+  if (!(k.smc.phi1 > 0.0)) return bad("control.smc.phi1", "must be > 0");
+  if (!(k.smc.phi2 > 0.0)) return bad("control.smc.phi2", "must be > 0");
   return {};
 }
 

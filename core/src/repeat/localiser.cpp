@@ -10,7 +10,7 @@ namespace evtr {
 
 Result<void> validate(const LocaliserConfig& c) {
   auto bad = [](const char* key, const char* why) {
-    return fail(ErrorCode::invalid_argument, fmt::format("localiser: {}: {}", key, why));
+    return fail(ErrorCode::invalid_argument, fmt::format("{}: {}", key, why));
   };
   if (c.search_half_width < 1 || c.search_half_width > 1000) return bad("search_half_width", "must be 1..1000");
   if (!(c.g_theta >= 0.0)) return bad("g_theta", "must be >= 0");
@@ -34,7 +34,7 @@ Result<void> validate(const LocaliserConfig& c) {
 }
 
 Result<Localiser> Localiser::make(std::vector<MapNode> nodes, const LocaliserConfig& config) {
-  if (auto ok = validate(config); !ok) return std::unexpected(ok.error());
+  if (auto ok = validate(config); !ok) return fail(ok.error().code, "localiser: " + ok.error().message);
   if (nodes.empty()) return fail(ErrorCode::invalid_argument, "localiser: the map has no nodes");
   if (nodes.size() > 0xffffffffu) return fail(ErrorCode::invalid_argument, "localiser: too many nodes");
   return Localiser(std::move(nodes), config);

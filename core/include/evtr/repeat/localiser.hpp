@@ -43,7 +43,7 @@ struct LocaliserConfig {
   bool circular = false;                ///< after the last node continue with node 0
 };
 
-/// Checks ranges; the message names the field.
+/// Checks ranges; the message is "<field>: <why>" so callers can prefix where the field came from.
 Result<void> validate(const LocaliserConfig& config);
 
 /// The localiser's state.

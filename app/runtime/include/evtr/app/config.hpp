@@ -8,9 +8,13 @@
 #include <string>
 
 #include "evtr/common/result.hpp"
+#include "evtr/control/polar_controller.hpp"
+#include "evtr/control/sliding_mode_controller.hpp"
+#include "evtr/control/velocity_limits.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/frame.hpp"
 #include "evtr/match/matcher.hpp"
+#include "evtr/repeat/localiser.hpp"
 
 namespace evtr::app {
 
@@ -43,15 +47,57 @@ struct MatchSection {
   CorrelationMethod method = CorrelationMethod::fast;  ///< fast | reference | concatenated | naive
 };
 
+/// How the repeat localises and corrects (paper III-C; docs/repeat.md). Delta_d and whether the
+/// route is circular come from the map.
+struct RepeatSection {
+  int search_half_width = 4;                ///< s: nodes matched on either side of the goal
+  double g_theta = 1.5e-3;                  ///< lateral gain per correction (paper); applied per second as g * paper_rate_hz
+  double g_rho = 1.5e-5;                    ///< along-path gain per correction (paper)
+  double paper_rate_hz = 300.0;             ///< correction rate the paper's gains belong to
+  double max_correction_dt_s = 0.1;         ///< longest time one correction integrates over
+  double lookahead_fraction = 0.65;         ///< a goal is reached within this times Delta_d
+  double goal_heading_tolerance_deg = 5.0;  ///< and with the heading within this
+  double turning_tolerance_m = 0.1;         ///< turning and final goals are reached within this distance
+  double camera_x_m = 0.2;                  ///< camera position on the base, forwards
+  double camera_y_m = 0.0;                  ///< camera position on the base, to the left
+  double min_score = 0.1;                   ///< no correction below this best normalised score
+  AlongPathThreshold threshold_on = AlongPathThreshold::score;  ///< score | raw: what rho_bar applies to
+  double rho_bar = 0.1;                     ///< along-path noise threshold (Eq. 8)
+  double global_min_score = 0.3;            ///< global localisation refuses below this best score
+  int relocalise_half_width = 20;           ///< nodes searched either side when resuming from lost
+  double lost_score = 0.08;                 ///< below this best score the robot may be lost ...
+  double lost_distance_m = 1.0;             ///< ... after travelling this far
+};
+
+/// Which controller drives the repeat.
+enum class ControllerKind { smc, polar };
+
+/// How the base is driven to the goals.
+struct ControlSection {
+  ControllerKind controller = ControllerKind::smc;  ///< smc (the paper's) | polar (Dall'Osto's)
+  double speed_mps = 0.5;                           ///< repeat speed (the paper ran 0.3-1.7 m/s)
+  VelocityLimits limits;                            ///< speed and acceleration limits (Scout Mini)
+  PolarConfig polar;                                ///< polar controller gains (speed_mps is set from above)
+  SmcConfig smc;                                    ///< sliding mode controller (speed_mps is set from above)
+};
+
 /// Everything the application reads from a config file.
 struct Config {
   std::string log_level = "info";  ///< trace, debug, info, warn, error, off
   EventsConfig events;             ///< file reading
   FramesConfig frames;             ///< event frames
   MatchSection match;              ///< matching
+  RepeatSection repeat;            ///< repeat localiser
+  ControlSection control;          ///< controllers
 
   /// The core matcher parameters these settings imply.
   MatchConfig match_config() const noexcept;
+  /// The core localiser parameters for a map with goal spacing Delta_d, circular or not.
+  LocaliserConfig localiser_config(double goal_spacing_m, bool circular) const noexcept;
+  /// The polar controller parameters (with the repeat speed).
+  PolarConfig polar_config() const noexcept;
+  /// The sliding mode controller parameters (with the repeat speed).
+  SmcConfig smc_config() const noexcept;
   /// The core file-open options these settings imply.
   OpenOptions open_options() const noexcept;
 };
