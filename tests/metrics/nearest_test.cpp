@@ -115,6 +115,11 @@ TEST(NearestPointIndex, RejectsBadInput) {
   EXPECT_FALSE(NearestPointIndex::make({}));
   std::vector<Eigen::Vector2d> nan{{0.0, 0.0}, {std::nan(""), 1.0}};
   EXPECT_FALSE(NearestPointIndex::make(nan));
+  auto ok = NearestPointIndex::make(std::vector<Eigen::Vector2d>{{0.0, 0.0}, {1.0, 1.0}});
+  ASSERT_TRUE(ok);
+  EXPECT_TRUE(std::isnan(ok->nearest({std::nan(""), 0.0}).distance_m));  // defined, not UB
+  EXPECT_EQ(ok->nearest({1e6, -1e6}).index, 0u);     // far away: still exact
+  EXPECT_LT(ok->nearest({1e300, 1e300}).index, 2u);  // beyond the cell clamp: still a valid answer
   std::vector<Eigen::Vector2d> wide{{0.0, 0.0}, {1e6, 1e6}};
   auto r = NearestPointIndex::make(wide, 1e-3);
   ASSERT_FALSE(r);

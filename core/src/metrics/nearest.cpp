@@ -15,6 +15,7 @@ constexpr std::int64_t kMaxCells = std::int64_t{1} << 26;
 // Cell coordinate of a value; clamped before the conversion so that far-away queries stay defined.
 std::int64_t cell_of(double v, double origin, double inv_cell) noexcept {
   const double c = std::floor((v - origin) * inv_cell);
+  if (std::isnan(c)) return 0;  // the conversion of NaN would be undefined
   return static_cast<std::int64_t>(std::clamp(c, -1e15, 1e15));
 }
 
@@ -90,6 +91,8 @@ void NearestPointIndex::scan_cell(std::int64_t cx, std::int64_t cy, const Eigen:
 }
 
 NearestHit NearestPointIndex::nearest(const Eigen::Vector2d& q) const noexcept {
+  // NaN compares false with every distance: no point would ever be taken.
+  if (std::isnan(q.x()) || std::isnan(q.y())) return {0, std::numeric_limits<double>::quiet_NaN()};
   const std::int64_t cx = cell_of(q.x(), origin_.x(), inv_cell_), cy = cell_of(q.y(), origin_.y(), inv_cell_);
   // Rings closer than the grid hold no cells: start at the first one that touches it.
   const std::int64_t gap_x = std::max({std::int64_t{0}, -cx, cx - (nx_ - 1)});

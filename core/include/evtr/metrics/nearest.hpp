@@ -30,7 +30,7 @@ class NearestPointIndex {
   /// would need more than 2^26 cells (a cell_m far too small for the extent).
   static Result<NearestPointIndex> make(std::span<const Eigen::Vector2d> points, double cell_m = 0.0);
 
-  /// The nearest point to `q` (any finite q, inside the grid or not).
+  /// The nearest point to `q` (any finite q, inside the grid or not; a NaN q gives a NaN distance).
   NearestHit nearest(const Eigen::Vector2d& q) const noexcept;
 
   /// Number of points.
