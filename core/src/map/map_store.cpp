@@ -140,7 +140,7 @@ class Scanner {
 
  private:
   void issue(IssueSeverity s, const std::string& rel, int line, std::string message) {
-    report.issues.push_back({s, (dir_ / rel).string(), line, std::move(message)});
+    report.issues.push_back({s, rel.empty() ? dir_.string() : (dir_ / rel).string(), line, std::move(message)});
   }
   void error(const std::string& rel, int line, std::string message) { issue(IssueSeverity::error, rel, line, std::move(message)); }
   void warning(const std::string& rel, int line, std::string message) { issue(IssueSeverity::warning, rel, line, std::move(message)); }
@@ -204,7 +204,7 @@ class Scanner {
     const fs::path path = dir_ / "map.yaml";
     std::error_code ec;
     if (!fs::is_directory(dir_, ec)) {
-      error("", 0, "not a directory");
+      error("", 0, fs::exists(dir_, ec) ? "not a directory" : "no such map directory");
       return false;
     }
     std::ifstream in(path, std::ios::binary);
