@@ -468,7 +468,9 @@ Result<TopometricMap> scan_or_fail(const fs::path& dir, bool frames) {
   const MapIssue* first = nullptr;
   for (const auto& i : s.report.issues)
     if (i.severity == IssueSeverity::error) { first = &i; break; }
-  std::string message = first->to_string();
+  // Without the severity: the caller's "error:" prefix says it already.
+  std::string message = first->line > 0 ? fmt::format("{}:{}: {}", first->file, first->line, first->message)
+                                        : fmt::format("{}: {}", first->file, first->message);
   if (errors > 1) message += fmt::format(" (and {} more errors: evtr map validate {})", errors - 1, dir.string());
   return fail(ErrorCode::format, std::move(message));
 }
