@@ -75,3 +75,5 @@ control:
     k2: 9.5  # robustness gain of w
     phi1: 3.5  # boundary layer of sat(s1 / phi1)
     phi2: 2.5  # boundary layer of sat(s2 / phi2)
+    turn_radius_m: 0.1  # within this of a stop goal turn on the spot (our addition), m
+    k_turn: 7  # w = k_turn * heading error when turning on the spot

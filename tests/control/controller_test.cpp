@@ -145,6 +145,19 @@ TEST(Smc, GoalAheadDrivesForwardAndLeftTurnsLeft) {
   EXPECT_LT(c.law({}, {0.3, -0.2, 0.0}, 0.5, 0.0, 0.5, 0.0).raw.w_radps, 0.0);
 }
 
+TEST(Smc, TurnsOnTheSpotAtAStopGoal) {
+  SlidingModeController c({}, {});
+  Pose2 pose{1.0, 2.0, 0.0};
+  const Pose2 goal{1.02, 2.0, 30.0 * kDeg};  // a turning node: same place, 30 deg to the left
+  VelocityCommand cmd;
+  for (int i = 0; i < 500; ++i) {
+    cmd = c.update(pose, goal, true, cmd.v_mps, cmd.w_radps, 0.02);
+    EXPECT_EQ(cmd.v_mps, 0.0);
+    pose = pose * Pose2{0.0, 0.0, cmd.w_radps * 0.02};
+  }
+  EXPECT_NEAR(pose.yaw_rad, goal.yaw_rad, 1.0 * kDeg);
+}
+
 TEST(Smc, LimitsAndAccelerationsHoldOverASequence) {
   const VelocityLimits lim{1.0, 0.8, 1.0, 2.0};
   SlidingModeController c({}, lim);

@@ -255,6 +255,8 @@ void visit(SmcConfig& c, V& v) {
   v.field("k2", c.k2, "robustness gain of w");
   v.field("phi1", c.phi1, "boundary layer of sat(s1 / phi1)");
   v.field("phi2", c.phi2, "boundary layer of sat(s2 / phi2)");
+  v.field("turn_radius_m", c.turn_radius_m, "within this of a stop goal turn on the spot (our addition), m");
+  v.field("k_turn", c.k_turn, "w = k_turn * heading error when turning on the spot");
 }
 template <class V>
 void visit(ControlSection& c, V& v) {
@@ -373,6 +375,8 @@ Result<void> validate(const Config& c, const std::string& name) {
     return bad("control.smc.x0_m", "must be in [x0_min_m, x0_max_m]");
   if (!(k.smc.phi1 > 0.0)) return bad("control.smc.phi1", "must be > 0");
   if (!(k.smc.phi2 > 0.0)) return bad("control.smc.phi2", "must be > 0");
+  if (!(k.smc.turn_radius_m >= 0.0)) return bad("control.smc.turn_radius_m", "must be >= 0");
+  if (!(k.smc.k_turn > 0.0)) return bad("control.smc.k_turn", "must be > 0");
   return {};
 }
 

@@ -12,7 +12,7 @@ VelocityCommand PolarController::law(const Pose2& T_odom_base, const Pose2& T_od
                                      bool stop_at_goal) const noexcept {
   const double dx = T_odom_goal.x_m - T_odom_base.x_m, dy = T_odom_goal.y_m - T_odom_base.y_m;
   const double rho = std::hypot(dx, dy);
-  if (rho < config_.turn_radius_m) {
+  if (rho < config_.turn_radius_m || rho <= 0.0) {
     const double err = wrap_angle(T_odom_goal.yaw_rad - T_odom_base.yaw_rad);
     double w = config_.k_turn * err;
     if (err != 0.0 && std::abs(w) < config_.min_w_radps) w = std::copysign(config_.min_w_radps, err);

@@ -75,6 +75,12 @@ VelocityCommand SlidingModeController::track(const Pose2& T_odom_base, const Pos
 VelocityCommand SlidingModeController::update(const Pose2& T_odom_base, const Pose2& T_odom_goal, bool stop_at_goal,
                                               double v_mps, double w_radps, double dt_s) noexcept {
   const double v_d = stop_at_goal ? 0.0 : std::min(config_.speed_mps, limits_.v_max_mps);
+  if (stop_at_goal && (T_odom_goal.t() - T_odom_base.t()).norm() < config_.turn_radius_m) {
+    last_ = law(T_odom_base, T_odom_goal, 0.0, 0.0, v_mps, w_radps);
+    last_.raw = {0.0, config_.k_turn * last_.e3_rad};
+    previous_ = clamp_command(last_.raw, previous_, dt_s, limits_);
+    return previous_;
+  }
   return track(T_odom_base, T_odom_goal, v_d, 0.0, v_mps, w_radps, dt_s);
 }
 

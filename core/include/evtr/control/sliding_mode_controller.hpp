@@ -27,6 +27,8 @@ struct SmcConfig {
   double phi1 = 3.5;         ///< boundary layer of sat(s1 / phi1)
   double phi2 = 2.5;         ///< boundary layer of sat(s2 / phi2)
   double speed_mps = 0.5;    ///< repeat speed: v_d towards non-stop goals
+  double turn_radius_m = 0.1;  ///< within this of a stop goal, turn on the spot (not in the published law)
+  double k_turn = 7.0;       ///< w = k_turn * heading error when turning on the spot (Dall'Osto's value)
 };
 
 /// The sliding surfaces and commands of one step, for plots and tests.
@@ -54,6 +56,8 @@ class SlidingModeController {
 
   /// The command for this step towards a goal of the route: v_d = the repeat speed (0 for a stop
   /// goal), w_d = 0; clamped to the speed and acceleration limits relative to the previous command.
+  /// With v_d = w_d = 0 the surfaces do not see the heading error, so within turn_radius_m of a
+  /// stop goal (a turning node, the end) it turns on the spot to the goal heading instead.
   VelocityCommand update(const Pose2& T_odom_base, const Pose2& T_odom_goal, bool stop_at_goal, double v_mps,
                          double w_radps, double dt_s) noexcept;
 
