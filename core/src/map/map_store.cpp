@@ -527,8 +527,9 @@ std::string map_yaml(const MapParameters& p) {
   s += fmt::format("  window: {}\n  n_events: {}\n  stride_events: {}\n", window_name(p.window), p.n_events, p.stride_events);
   s += fmt::format("  time_window_us: {}\n  time_stride_us: {}\n", p.time_window_us, p.time_stride_us);
   s += fmt::format("  values: {}\n", values_name(p.values));
-  s += fmt::format("match:\n  compress: {}\n  fov_deg: {}\n", p.compress, p.fov_rad / kRadPerDeg);
-  s += fmt::format("teach:\n  delta_d_m: {}\n  delta_alpha_deg: {}\n", p.delta_d_m, p.delta_alpha_rad / kRadPerDeg);
+  // Degrees to 12 digits: 15 deg reads as "15", not as the 14.999999999999998 that rad -> deg gives.
+  s += fmt::format("match:\n  compress: {}\n  fov_deg: {:.12g}\n", p.compress, p.fov_rad / kRadPerDeg);
+  s += fmt::format("teach:\n  delta_d_m: {}\n  delta_alpha_deg: {:.12g}\n", p.delta_d_m, p.delta_alpha_rad / kRadPerDeg);
   const MapFiles& f = p.files;
   if (!f.teach_events.empty() || !f.odometry.empty() || !f.groundtruth.empty()) {
     s += "files:\n";
