@@ -132,9 +132,13 @@ class MapWriter {
   /// holds files and overwrite is off.
   static Result<MapWriter> create(const std::filesystem::path& dir, const MapParameters& parameters,
                                   MapWriterOptions options = {});
+  /// Takes over the open files; `other` is left closed.
   MapWriter(MapWriter&& other) noexcept;
+  /// Closes this writer's files (leaving its map as it is) and takes over `other`'s.
   MapWriter& operator=(MapWriter&& other) noexcept;
+  /// Not copyable: one writer per map directory.
   MapWriter(const MapWriter&) = delete;
+  /// Not copyable: one writer per map directory.
   MapWriter& operator=(const MapWriter&) = delete;
   /// Closes the files; a map not finished stays complete: false (an interrupted teach).
   ~MapWriter();
