@@ -1,2 +1,2 @@
-// The counting operator new of the match tests, reused so the localiser's hot path can be checked too.
-#include "../match/alloc_counter.cpp"
+// The counting operator new (tests/support/alloc_counter_impl.hpp), once in this executable.
+#include "alloc_counter_impl.hpp"

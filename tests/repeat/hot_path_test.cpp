@@ -3,7 +3,7 @@
 
 #include <vector>
 
-#include "../match/alloc_counter.hpp"
+#include "alloc_counter.hpp"
 #include "evtr/control/polar_controller.hpp"
 #include "evtr/control/sliding_mode_controller.hpp"
 #include "evtr/repeat/localiser.hpp"

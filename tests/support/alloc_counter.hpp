@@ -1,5 +1,5 @@
 #pragma once
-// Counts global operator new calls (alloc_counter.cpp replaces it for the whole test binary), so
+// Counts global operator new calls (alloc_counter_impl.hpp, included by one .cpp per test binary, replaces it), so
 // tests can assert that a hot path does not allocate.
 
 #include <atomic>
