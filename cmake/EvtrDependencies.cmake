@@ -1,6 +1,8 @@
 # Every third-party dependency comes from a Debian package (scripts/setup installs them).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+# Plots (run/suite reports) are drawn with PLplot's C API; the cairo driver writes the PNGs.
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(fmt REQUIRED)
