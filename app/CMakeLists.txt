@@ -2,7 +2,8 @@
 file(GLOB_RECURSE EVTR_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/runtime/src/*.cpp)
 add_library(evtr_runtime STATIC ${EVTR_RUNTIME_SOURCES})
 target_include_directories(evtr_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime/include)
-target_link_libraries(evtr_runtime PUBLIC evtr_core evtr_hw PRIVATE yaml-cpp::yaml-cpp fmt::fmt PkgConfig::PLPLOT evtr_warnings evtr_tuning)
+target_link_libraries(evtr_runtime PUBLIC evtr_core evtr_hw PRIVATE yaml-cpp::yaml-cpp fmt::fmt PkgConfig::PLPLOT nlohmann_json::nlohmann_json
+  opencv_core opencv_imgcodecs evtr_warnings evtr_tuning)
 
 # The evtr command-line application (one binary, subcommands).
 file(GLOB EVTR_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)

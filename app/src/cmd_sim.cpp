@@ -17,6 +17,7 @@
 
 #include "commands.hpp"
 #include "progress.hpp"
+#include "sim_common.hpp"
 #include "evtr/frames/binning.hpp"
 #include "evtr/frames/png.hpp"
 #include "evtr/frames/window.hpp"
@@ -28,10 +29,7 @@
 
 namespace evtr::cli {
 
-namespace {
-
 namespace fs = std::filesystem;
-constexpr double kDegToRad = std::numbers::pi / 180.0;
 
 // assets/worlds of the source tree: beside the working directory, or above the executable
 // (build trees live inside the source tree).
@@ -53,6 +51,8 @@ Result<sim::World> load_named_world(const std::string& arg) {
   return fail(ErrorCode::not_found, arg + ": no such world file, and no shipped world of that name in " + worlds_dir().string());
 }
 
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
 Result<Pose2> parse_pose(const std::string& s) {
   double v[3] = {0, 0, 0};
   std::size_t at = 0;
@@ -68,6 +68,8 @@ Result<Pose2> parse_pose(const std::string& s) {
   }
   return Pose2{v[0], v[1], wrap_angle(v[2] * kDegToRad)};
 }
+
+namespace {
 
 struct CameraOptions {
   int width = 320;
@@ -263,7 +265,7 @@ int run_bench_sim(const BenchSimOptions& o) {
 }  // namespace
 
 void register_sim(CLI::App& app, Registry& registry) {
-  auto* sim = app.add_subcommand("sim", "Simulator: look at worlds, record datasets");
+  auto* sim = app.add_subcommand("sim", "Simulator: look at worlds, record datasets, teach and repeat, run the evaluation suite");
   sim->require_subcommand(1);
 
   auto ro = std::make_shared<RenderOptions>();
@@ -291,6 +293,8 @@ void register_sim(CLI::App& app, Registry& registry) {
   record->add_flag("--no-events", rc->no_events, "Do not simulate the event camera");
   rc->camera.add(record);
   record->callback([rc, &registry] { registry.action = [rc] { return run_record(*rc); }; });
+
+  register_sim_runs(*sim, registry);
 }
 
 void register_bench_sim(CLI::App& bench, Registry& registry) {

@@ -20,6 +20,10 @@ match:
   fov_deg: 70  # horizontal field of view of the lens, degrees
   subpixel: false  # angles from the parabolic sub-pixel offset
   method: fast  # fast, reference, concatenated or naive
+# teach node spacing (paper III-B)
+teach:
+  delta_d_m: 0.2  # Delta_d: a node after moving this far, m
+  delta_alpha_deg: 15  # Delta_alpha: or after turning this far, degrees
 # repeat localiser (paper III-C, docs/repeat.md)
 repeat:
   search_half_width: 4  # s: nodes matched on either side of the goal
@@ -39,6 +43,15 @@ repeat:
   relocalise_half_width: 20  # nodes searched either side when resuming from lost
   lost_score: 0.08  # below this best score the robot may be lost ...
   lost_distance_m: 1  # ... once it has travelled this far, m
+# localiser of the NCC baselines (Dall'Osto et al.)
+baseline:
+  search_half_width: 3  # sr: nodes searched either side of the goal (their launch files: 3)
+  k_theta_per_image: 0.01  # K_theta: lateral gain per conventional image
+  k_rho_per_image: 0.01  # K_p: along-path gain per conventional image
+  min_score: 0.1  # no correction below this NCC
+  rho_bar: 0.1  # along-path NCC threshold
+  global_min_score: 0.3  # global localisation refuses below this NCC
+  lost_score: 0.05  # below this best NCC the robot may be lost (our addition)
 # controllers
 control:
   controller: smc  # smc (Nourizadeh, the paper's) or polar (Dall'Osto)

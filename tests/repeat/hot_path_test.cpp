@@ -44,7 +44,7 @@ TEST(HotPath, LocaliserAndControllersDoNotAllocate) {
     l.advance(pose);
   }
   EXPECT_EQ(test::allocations(), before);
-  EXPECT_GT(applied, 1000);
+  EXPECT_GT(applied, 500);  // corrections apply while u is in [0, 1] (about a third of each step here)
   EXPECT_GT(l.goal().index, 12u);  // it moved along the route
 }
 

@@ -149,12 +149,13 @@ TEST(Localiser, OneCorrectionByHand) {
   Localiser l = make(straight(20));
   start_at(l, 5, {1.0, 0.0, 0.0});
   ASSERT_EQ(l.goal().index, 6u);
-  // Camera 0.05 m ahead of the base at x = 1.0: u = 0.05 / 0.2 = 0.25.
+  // The base moved on to x = 1.05: its camera is 0.05 m past where it was at goal k-1 (the
+  // camera positions of goals 5 and 6 are 1.05 and 1.25): u = 0.05 / 0.2 = 0.25.
   // theta_5 = 0.1, theta_6 = 0.3: dtheta = 0.75 * 0.1 + 0.25 * 0.3 = 0.15.
   // Scores 0.5 (node 5), 0.3 (node 6), 0.05 elsewhere, rho_bar 0.1 on scores: hat 0.4, 0.2, offsets
   // 0 and 1: mean 1/3, drho = 1/3 - 1/4 = 1/12.
   const auto m = matches_for(l, 0.05, {{5, cm(0.5, 0.1)}, {6, cm(0.3, 0.3)}});
-  EXPECT_EQ(l.update({1.0, 0.0, 0.0}, 50'000, m), LocaliserState::repeating);
+  EXPECT_EQ(l.update({1.05, 0.0, 0.0}, 50'000, m), LocaliserState::repeating);
   const Correction& c = l.last_correction();
   ASSERT_TRUE(c.applied);
   EXPECT_NEAR(c.u, 0.25, 1e-12);
@@ -164,8 +165,8 @@ TEST(Localiser, OneCorrectionByHand) {
   EXPECT_NEAR(c.rotation_rad, -kK_theta * 0.15 * 0.05, 1e-15);
   EXPECT_NEAR(c.shift_m, -kK_rho * (1.0 / 12.0) * 0.2 * 0.05, 1e-15);
   EXPECT_EQ(c.best_node, 5u);
-  const double a = c.rotation_rad, d = 0.2 + c.shift_m;
-  EXPECT_NEAR(l.goal().T_odom_goal.x_m, 1.0 + d * std::cos(a), 1e-12);
+  const double a = c.rotation_rad, d = 0.15 + c.shift_m;  // the base is 0.15 m from goal 6
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, 1.05 + d * std::cos(a), 1e-12);
   EXPECT_NEAR(l.goal().T_odom_goal.y_m, d * std::sin(a), 1e-12);
   EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, a, 1e-12);
 }
@@ -176,9 +177,9 @@ TEST(Localiser, RawRhoThreshold) {
   cfg.rho_bar = 1000.0;
   Localiser l = make(straight(20), cfg);
   start_at(l, 5, {1.0, 0.0, 0.0});
-  // Only node 7 (offset 2) passes rho_bar: drho = 2 - 0.25.
+  // Only node 7 (offset 2) passes rho_bar: drho = 2 - 0.25 (u = 0.25 at x = 1.05).
   const auto m = matches_for(l, 0.05, {{5, cm(0.5, 0.0, 900.0)}, {6, cm(0.3, 0.0, 800.0)}, {7, cm(0.2, 0.0, 1500.0)}});
-  l.update({1.0, 0.0, 0.0}, 10'000, m);
+  l.update({1.05, 0.0, 0.0}, 10'000, m);
   ASSERT_TRUE(l.last_correction().applied);
   EXPECT_NEAR(l.last_correction().drho, 1.75, 1e-12);
 }
@@ -232,18 +233,18 @@ TEST(Localiser, NoCorrectionAtLowScoreTurningNodesOrOutsideTheSegment) {
     l.update({1.0, 0.0, 0.0}, 10'000, matches_for(l, 0.5, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
     EXPECT_FALSE(l.last_correction().applied);
   }
-  {  // u < 0: camera behind goal k-1
+  {  // u < 0: camera behind where it was at goal k-1
     Localiser l = make(straight(20));
     start_at(l, 5, {1.0, 0.0, 0.0});
-    l.update({0.9, 0.0, 0.0}, 10'000, matches_for(l, 0.5, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
+    l.update({0.95, 0.0, 0.0}, 10'000, matches_for(l, 0.5, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
     EXPECT_NEAR(l.last_correction().u, -0.25, 1e-12);
     EXPECT_FALSE(l.last_correction().applied);
   }
-  {  // u > 1: camera past goal k (the goal then advances)
+  {  // u > 1: camera past where it was at goal k (the goal then advances)
     Localiser l = make(straight(20));
     start_at(l, 5, {1.0, 0.0, 0.0});
     l.update({1.25, 0.0, 0.0}, 10'000, matches_for(l, 0.5, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
-    EXPECT_NEAR(l.last_correction().u, 1.5, 1e-12);
+    EXPECT_NEAR(l.last_correction().u, 1.25, 1e-12);
     EXPECT_FALSE(l.last_correction().applied);
     EXPECT_EQ(l.goal().index, 7u);
   }
@@ -391,9 +392,10 @@ TEST(Localiser, CircularRoutesWrap) {
   EXPECT_NEAR(l.goal().T_odom_goal.y_m, want.y_m, 1e-12);
   EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, want.yaw_rad, 1e-12);
   EXPECT_EQ(window_of(l), (std::vector<std::uint32_t>{8, 9, 10, 11, 0, 1, 2, 3, 4}));
-  // The wrapped window's k-1 is node 11: its theta drives the lateral correction (u ~ 0 here).
+  // The wrapped window's k-1 is node 11: its theta drives the lateral correction (u ~ 0 just
+  // after the start).
   const auto m = matches_for(l, 0.05, {{11, cm(0.5, 0.2)}, {0, cm(0.5, 0.0)}});
-  l.update(start, 10'000, m);
+  l.update(start * Pose2{0.02, 0.0, 0.0}, 10'000, m);
   ASSERT_TRUE(l.last_correction().applied);
   const double u = l.last_correction().u;
   EXPECT_GT(u, 0.0);

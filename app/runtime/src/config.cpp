@@ -202,6 +202,11 @@ void visit(MatchSection& c, V& v) {
   v.field("method", c.method, "fast, reference, concatenated or naive");
 }
 template <class V>
+void visit(TeachSection& c, V& v) {
+  v.field("delta_d_m", c.delta_d_m, "Delta_d: a node after moving this far, m");
+  v.field("delta_alpha_deg", c.delta_alpha_deg, "Delta_alpha: or after turning this far, degrees");
+}
+template <class V>
 void visit(RepeatSection& c, V& v) {
   v.field("search_half_width", c.search_half_width, "s: nodes matched on either side of the goal");
   v.field("g_theta", c.g_theta, "lateral gain per correction (paper); applied as g_theta * paper_rate_hz per second");
@@ -220,6 +225,16 @@ void visit(RepeatSection& c, V& v) {
   v.field("relocalise_half_width", c.relocalise_half_width, "nodes searched either side when resuming from lost");
   v.field("lost_score", c.lost_score, "below this best score the robot may be lost ...");
   v.field("lost_distance_m", c.lost_distance_m, "... once it has travelled this far, m");
+}
+template <class V>
+void visit(BaselineSection& c, V& v) {
+  v.field("search_half_width", c.search_half_width, "sr: nodes searched either side of the goal (their launch files: 3)");
+  v.field("k_theta_per_image", c.k_theta_per_image, "K_theta: lateral gain per conventional image");
+  v.field("k_rho_per_image", c.k_rho_per_image, "K_p: along-path gain per conventional image");
+  v.field("min_score", c.min_score, "no correction below this NCC");
+  v.field("rho_bar", c.rho_bar, "along-path NCC threshold");
+  v.field("global_min_score", c.global_min_score, "global localisation refuses below this NCC");
+  v.field("lost_score", c.lost_score, "below this best NCC the robot may be lost (our addition)");
 }
 template <class V>
 void visit(VelocityLimits& c, V& v) {
@@ -272,7 +287,9 @@ void visit(Config& c, V& v) {
   v.section("events", c.events, "reading recordings");
   v.section("frames", c.frames, "event frames (paper III-A)");
   v.section("match", c.match, "frame matching (paper III-C, III-E)");
+  v.section("teach", c.teach, "teach node spacing (paper III-B)");
   v.section("repeat", c.repeat, "repeat localiser (paper III-C, docs/repeat.md)");
+  v.section("baseline", c.baseline, "localiser of the NCC baselines (Dall'Osto et al.)");
   v.section("control", c.control, "controllers");
 }
 
@@ -284,6 +301,10 @@ MatchConfig Config::match_config() const noexcept {
   m.subpixel = match.subpixel;
   m.method = match.method;
   return m;
+}
+
+TeachConfig Config::teach_config() const noexcept {
+  return {teach.delta_d_m, teach.delta_alpha_deg * std::numbers::pi / 180.0};
 }
 
 LocaliserConfig Config::localiser_config(double goal_spacing_m, bool circular) const noexcept {
@@ -347,6 +368,18 @@ Result<void> validate(const Config& c, const std::string& name) {
     return bad("frames.time_stride_us", "must be 1..time_window_us");
   if (c.match.compress < 1 || c.match.compress > 320) return bad("match.compress", "must be 1..320");
   if (!(c.match.fov_deg > 0.0 && c.match.fov_deg < 360.0)) return bad("match.fov_deg", "must be in (0, 360)");
+  if (c.baseline.search_half_width < 1 || c.baseline.search_half_width > 100)
+    return bad("baseline.search_half_width", "must be 1..100");
+  for (auto [key, v] : {std::pair{"baseline.k_theta_per_image", c.baseline.k_theta_per_image},
+                        std::pair{"baseline.k_rho_per_image", c.baseline.k_rho_per_image}})
+    if (!(v >= 0.0 && v <= 1.0)) return bad(key, "must be in [0, 1]");
+  for (auto [key, v] : {std::pair{"baseline.min_score", c.baseline.min_score}, std::pair{"baseline.rho_bar", c.baseline.rho_bar},
+                        std::pair{"baseline.global_min_score", c.baseline.global_min_score},
+                        std::pair{"baseline.lost_score", c.baseline.lost_score}})
+    if (!(v >= -1.0 && v <= 1.0)) return bad(key, "must be in [-1, 1]");
+  if (!(c.teach.delta_d_m > 0.0 && c.teach.delta_d_m <= 100.0)) return bad("teach.delta_d_m", "must be in (0, 100]");
+  if (!(c.teach.delta_alpha_deg > 0.0 && c.teach.delta_alpha_deg <= 180.0))
+    return bad("teach.delta_alpha_deg", "must be in (0, 180]");
   if (!(c.repeat.goal_heading_tolerance_deg > 0.0 && c.repeat.goal_heading_tolerance_deg <= 180.0))
     return bad("repeat.goal_heading_tolerance_deg", "must be in (0, 180]");
   if (auto ok = evtr::validate(c.localiser_config(0.2, false)); !ok)

@@ -165,6 +165,13 @@ Result<std::size_t> Localiser::localise(std::span<const std::uint32_t> candidate
   return static_cast<std::size_t>(candidates[best]);
 }
 
+Result<void> Localiser::start(std::size_t node, const Pose2& T_odom_base, TimeUs t_us) {
+  if (node >= nodes_.size())
+    return fail(ErrorCode::invalid_argument, fmt::format("start: node {} is not in the map ({} nodes)", node, nodes_.size()));
+  start_at(node, T_odom_base, t_us);
+  return {};
+}
+
 void Localiser::start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us) noexcept {
   // The robot is taken to be at `node`: that is goal k-1, and goal k is one taught increment on.
   prev_index_ = node;
@@ -192,7 +199,11 @@ bool Localiser::reached(const Pose2& T_odom_base) const noexcept {
   // so the robot does not slow down at each of them.
   const double radius =
       goal_.stop ? config_.turning_tolerance_m : config_.lookahead_fraction * config_.goal_spacing_m;
-  return d < radius && heading < config_.goal_heading_tolerance_rad;
+  if (d < radius && heading < config_.goal_heading_tolerance_rad) return true;
+  // A goal the base has driven past (beyond it along the segment from the previous goal, and not
+  // far off to the side) is reached too, whatever the heading: otherwise a heading error of a few
+  // degrees as the robot passes a goal would make the controller turn back for it.
+  return !goal_.stop && d < 2.0 * config_.goal_spacing_m && progress(prev_goal_.t(), goal_.T_odom_goal.t(), T_odom_base.t()) >= 1.0;
 }
 
 LocaliserState Localiser::advance(const Pose2& T_odom_base_in) noexcept {
@@ -242,8 +253,11 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
     weak_distance_m_ = 0.0;
   }
 
-  const Eigen::Vector2d camera = (T_odom_base * config_.T_base_camera).t();
-  last_.u = progress(prev_goal_.t(), goal_.T_odom_goal.t(), camera);
+  // Like with like: the camera now against where the camera was at goals k-1 and k (the goals
+  // are base poses; comparing the camera with them would put u a camera offset ahead).
+  const Pose2& T_bc = config_.T_base_camera;
+  const Eigen::Vector2d camera = (T_odom_base * T_bc).t();
+  last_.u = progress((prev_goal_ * T_bc).t(), (goal_.T_odom_goal * T_bc).t(), camera);
   const double u = last_.u;
   const bool usable = i_prev >= 0 && i_goal >= 0 && nodes_[goal_.index].kind != NodeKind::turning && u >= 0.0 &&
                       u <= 1.0 &&

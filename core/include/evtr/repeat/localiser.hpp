@@ -83,6 +83,9 @@ class Localiser {
 
   /// Nodes to match for global localisation at start: all of them.
   std::span<const std::uint32_t> global_candidates() noexcept;
+  /// Starts (or resumes) at `node` without matching: the robot is known to be there (the
+  /// odometry-only baseline, or an operator's choice). Errors for a node not in the map.
+  Result<void> start(std::size_t node, const Pose2& T_odom_base, TimeUs t_us);
   /// Nodes to match when resuming from Lost: a wider window around the last goal.
   std::span<const std::uint32_t> relocalise_candidates() noexcept;
   /// Starts (or resumes) at the best of `matches`, which belong to `candidates` (the span the last

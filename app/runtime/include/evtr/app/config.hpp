@@ -13,6 +13,7 @@
 #include "evtr/control/velocity_limits.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/frame.hpp"
+#include "evtr/map/teach_recorder.hpp"
 #include "evtr/match/matcher.hpp"
 #include "evtr/repeat/localiser.hpp"
 
@@ -23,6 +24,12 @@ struct EventsConfig {
   std::size_t chunk_bytes = std::size_t{1} << 20;  ///< bytes read from a file at a time
   int csv_width = 1280;                             ///< sensor width assumed for CSV input (CSV has no header)
   int csv_height = 720;                             ///< sensor height assumed for CSV input
+};
+
+/// When the teach stores a map node (paper III-B, Table III).
+struct TeachSection {
+  double delta_d_m = 0.2;         ///< Delta_d: distance since the last node
+  double delta_alpha_deg = 15.0;  ///< Delta_alpha: heading change since the last node
 };
 
 /// Which event window makes frames.
@@ -69,6 +76,18 @@ struct RepeatSection {
   double lost_distance_m = 1.0;             ///< ... after travelling this far
 };
 
+/// The localiser of the NCC baselines (Dall'Osto et al.'s localiser.py: per-image gains at the
+/// conventional camera's rate; docs/baselines.md).
+struct BaselineSection {
+  int search_half_width = 3;        ///< sr: their launch files' search range
+  double k_theta_per_image = 0.01;  ///< K_theta: lateral gain per image
+  double k_rho_per_image = 0.01;    ///< K_p: along-path gain per image
+  double min_score = 0.1;           ///< no correction below this NCC (theirs: 0.1)
+  double rho_bar = 0.1;             ///< along-path NCC threshold (theirs: 0.1)
+  double global_min_score = 0.3;    ///< global localisation refuses below this NCC
+  double lost_score = 0.05;         ///< below this best NCC the robot may be lost (our addition)
+};
+
 /// Which controller drives the repeat.
 enum class ControllerKind { smc, polar };
 
@@ -87,7 +106,9 @@ struct Config {
   EventsConfig events;             ///< file reading
   FramesConfig frames;             ///< event frames
   MatchSection match;              ///< matching
+  TeachSection teach;              ///< teach node spacing
   RepeatSection repeat;            ///< repeat localiser
+  BaselineSection baseline;        ///< localiser of the NCC baselines
   ControlSection control;          ///< controllers
 
   /// The core matcher parameters these settings imply.
@@ -98,6 +119,8 @@ struct Config {
   PolarConfig polar_config() const noexcept;
   /// The sliding mode controller parameters (with the repeat speed).
   SmcConfig smc_config() const noexcept;
+  /// The core teach recorder parameters.
+  TeachConfig teach_config() const noexcept;
   /// The core file-open options these settings imply.
   OpenOptions open_options() const noexcept;
 };

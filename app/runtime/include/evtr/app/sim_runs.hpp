@@ -1,0 +1,171 @@
+#pragma once
+/// Teach and repeat in the simulator: the stepped runtime (DESIGN.md section 4). One thread and
+/// a virtual clock: simulator step -> events -> framer -> matcher -> localiser -> controller ->
+/// simulated base. The matcher's compute latency is modelled in virtual time (measured per match
+/// or fixed), with a single newest-frame-wins slot as in the live runtime, so a slow matcher
+/// shows in the results. Deterministic for a seed when the latency is fixed.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "evtr/app/config.hpp"
+#include "evtr/common/pose.hpp"
+#include "evtr/common/result.hpp"
+#include "evtr/hw/sim/simulator.hpp"
+#include "evtr/hw/sim/world.hpp"
+#include "evtr/map/map_store.hpp"
+#include "evtr/metrics/summary.hpp"
+#include "evtr/repeat/localiser.hpp"
+
+namespace evtr::app {
+
+/// Called with the fraction done (0..1) now and then.
+using RunProgress = std::function<void(double)>;
+
+/// What `evtr sim teach` does.
+struct SimTeachOptions {
+  std::string route;              ///< route name (empty: the world's first)
+  std::uint64_t seed = 1;         ///< simulator seed of the teach run
+  double speed_mps = 0.0;         ///< drive speed (0: the route's own speeds)
+  TeachConfig teach;              ///< Delta_d, Delta_alpha
+  double control_rate_hz = 50.0;  ///< operator and log rate
+  bool overwrite = false;         ///< replace an existing map directory
+  bool sync = true;               ///< fsync the map as it is written
+};
+
+/// What a simulated teach produced.
+struct SimTeachSummary {
+  std::uint32_t nodes = 0;         ///< map nodes
+  std::uint32_t turning_nodes = 0; ///< of which turning
+  double length_m = 0.0;           ///< ground-truth distance driven
+  double duration_s = 0.0;         ///< simulated time
+  double wall_s = 0.0;             ///< wall-clock time
+  std::uint64_t events = 0;        ///< events simulated
+  bool collided = false;           ///< the teach drive hit something (then it is an error)
+};
+
+/// Drives `route` of `world` with the scripted operator on ground truth and writes a map to `dir`:
+/// the count-window map (map.yaml, nodes.csv, frames/), and for the baselines at the same nodes
+/// the fixed-time-window frame (time/) and the conventional camera frame (gray/), plus
+/// odometry.csv, groundtruth.csv, world.yaml and sim.yaml (docs/map-format.md).
+Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config, const SimTeachOptions& options,
+                                  const std::filesystem::path& dir, const RunProgress& progress = {});
+
+/// The repeat methods of the evaluation (docs/repeat.md, docs/baselines.md).
+enum class RepeatMethod : std::uint8_t {
+  event,       ///< event VT&R: count windows, FFT matcher, SMC (the paper's system)
+  event_time,  ///< the same with fixed-time windows (the ablation)
+  odom,        ///< odometry only: the goal chain and the SMC without corrections
+  dallosto,    ///< Dall'Osto et al.: patch-normalised grayscale, NCC, polar controller
+  nourizadeh,  ///< Nourizadeh et al.: the same matcher with the SMC
+};
+
+/// "event", "event-time", "odom", "dallosto", "nourizadeh".
+const char* method_name(RepeatMethod method) noexcept;
+/// Parses a method name.
+Result<RepeatMethod> parse_method(const std::string& name);
+/// Every method, in table order.
+std::vector<RepeatMethod> all_methods();
+
+/// How the matcher's compute time enters virtual time.
+struct LatencyModel {
+  bool measured = true;        ///< true: each match takes as long in virtual time as it took to compute
+  double fixed_us = 300.0;     ///< otherwise every match takes this long (deterministic runs)
+};
+
+/// What `evtr sim repeat` does.
+struct SimRepeatOptions {
+  RepeatMethod method = RepeatMethod::event;  ///< what repeats
+  std::uint64_t seed = 2;          ///< simulator seed of the repeat (other odometry errors than the teach)
+  double speed_mps = 0.0;          ///< repeat speed (0: the teach's speed)
+  LatencyModel latency;            ///< match latency in virtual time
+  double control_rate_hz = 50.0;   ///< controller and log rate
+  double max_duration_s = 0.0;     ///< time budget (0: 3x the nominal time + 60 s)
+  std::optional<Pose2> start;      ///< start pose in the world (default: the taught start)
+  bool global_localisation = true; ///< localise against every node at the start (off: start at node 0)
+  double localise_speed_mps = 0.15;   ///< creep speed while looking for the first event frames
+  double localise_max_m = 0.6;     ///< give up localising after creeping this far
+  bool keep_curves = false;        ///< keep the correlation curves of the last match (for snapshots)
+};
+
+/// One row of trajectory.csv.
+struct TrajectoryRow {
+  TimeUs t_us = 0;            ///< virtual time
+  Pose2 odom;                 ///< odometry pose
+  Pose2 truth;                ///< ground-truth pose
+  std::int64_t goal = -1;     ///< current goal index (-1 before localisation)
+  Pose2 goal_odom;            ///< the goal in the odometry frame
+  std::int64_t nearest = -1;  ///< index of the teach node nearest the ground truth
+  double v_mps = 0.0;         ///< commanded forward speed
+  double w_radps = 0.0;       ///< commanded yaw rate
+};
+
+/// One candidate of a correction.
+struct CandidateRow {
+  std::uint32_t node = 0;  ///< map node
+  double offset = 0.0;     ///< offset d_j (compressed columns, or NCC pixels)
+  double score = 0.0;      ///< normalised score
+};
+
+/// One row of corrections.csv: a completed match and what it did.
+struct CorrectionRow {
+  TimeUs frame_us = 0;      ///< time of the frame
+  TimeUs t_us = 0;          ///< time the match completed (frame + latency)
+  double latency_us = 0.0;  ///< the latency used
+  std::size_t goal = 0;     ///< goal index when the match completed
+  Correction correction;    ///< what the localiser did
+  std::vector<CandidateRow> candidates;  ///< the window's matches
+};
+
+/// Everything a repeat run produced.
+struct SimRepeatResult {
+  RunEvaluation evaluation;              ///< result.json and the XTE series
+  std::vector<TrajectoryRow> trajectory; ///< per control step
+  std::vector<CorrectionRow> corrections;///< per completed match
+  std::vector<TrackSample> teach_truth;  ///< the teach's ground truth (for plots)
+  std::string method;                    ///< method name
+  std::string world;                     ///< world name
+  std::string route;                     ///< route name
+  double speed_mps = 0.0;                ///< repeat speed
+  double teach_speed_mps = 0.0;          ///< teach speed
+  std::uint64_t seed = 0;                ///< repeat seed
+  std::string detail;                    ///< one line on how it ended ("reached the end", "lost at 42.1 m", ...)
+  std::int64_t start_node = -1;          ///< node the repeat started from
+  double duration_s = 0.0;               ///< simulated time
+  double wall_s = 0.0;                   ///< wall-clock time
+  std::uint64_t frames = 0;              ///< frames made (event or conventional)
+  std::uint64_t matches = 0;             ///< matches computed
+  std::uint64_t skipped_frames = 0;      ///< frames dropped because the matcher was busy (newest wins)
+  double goal_index_error_max = 0.0;     ///< max |goal - 1 - nearest node| while repeating
+  double goal_index_within_one = 0.0;    ///< fraction of control steps with |goal - 1 - nearest| <= 1
+};
+
+/// A taught map with what the simulator needs to repeat it.
+struct SimMap {
+  TopometricMap map;                   ///< count-window map
+  std::filesystem::path dir;           ///< where it lives
+  sim::World world;                    ///< world.yaml from the map
+  std::string route;                   ///< route taught
+  double teach_speed_mps = 0.0;        ///< teach speed (route speed when 0 was asked)
+  std::uint64_t teach_seed = 1;        ///< teach seed
+  std::vector<TrackSample> truth;      ///< groundtruth.csv
+};
+
+/// Loads a map made by sim_teach (errors name the file when it is not one).
+Result<SimMap> load_sim_map(const std::filesystem::path& dir);
+
+/// Repeats a simulated teach with one method.
+Result<SimRepeatResult> sim_repeat(const SimMap& map, const Config& config, const SimRepeatOptions& options,
+                                   const RunProgress& progress = {});
+
+/// Writes result.json, trajectory.csv and corrections.csv into `dir` (created), atomically per file.
+Result<void> write_repeat_outputs(const SimRepeatResult& result, const std::filesystem::path& dir);
+
+/// result.json's text (the RunSummary fields first, then the run's context).
+std::string result_json(const SimRepeatResult& result);
+
+}  // namespace evtr::app

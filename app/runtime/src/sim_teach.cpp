@@ -1,0 +1,217 @@
+// Teach in the simulator: the scripted operator drives a route on ground truth while the count
+// window makes the map's frames; the same nodes also get the fixed-time-window frame and the
+// conventional camera frame of that moment, so one teach serves every method of the suite.
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "evtr/app/sim_runs.hpp"
+#include "evtr/frames/binning.hpp"
+#include "evtr/frames/png.hpp"
+#include "evtr/frames/window.hpp"
+#include "evtr/hw/sim/image_io.hpp"
+#include "evtr/hw/sim/operator.hpp"
+#include "evtr/hw/sim/recorder.hpp"
+#include "evtr/map/teach_recorder.hpp"
+#include "run_io.hpp"
+
+namespace evtr::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// The route as the teach drives it: every step at `speed` when one is asked for.
+sim::Route with_speed(sim::Route route, double speed_mps) {
+  if (speed_mps > 0.0) {
+    route.speed_mps = speed_mps;
+    for (auto& s : route.steps) s.speed_mps = 0.0;
+  }
+  return route;
+}
+
+std::string pose_line(TimeUs t_us, const Pose2& p) {
+  return fmt::format("{},{:.6f},{:.6f},{:.6f}\n", t_us, p.x_m, p.y_m, p.yaw_rad);
+}
+
+}  // namespace
+
+Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config, const SimTeachOptions& options,
+                                  const fs::path& dir, const RunProgress& progress) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  const sim::Route* found = options.route.empty() ? (world.routes.empty() ? nullptr : &world.routes.front())
+                                                  : world.find_route(options.route);
+  if (found == nullptr)
+    return fail(ErrorCode::not_found, options.route.empty() ? world.name + ": the world has no routes"
+                                                            : world.name + ": no route named '" + options.route + "'");
+  const sim::Route route = with_speed(*found, options.speed_mps);
+  if (auto ok = validate(config, "config"); !ok) return std::unexpected(ok.error());
+
+  sim::SimConfig sc;
+  sc.seed = options.seed;
+  sc.events = true;
+  sc.gray = true;
+  auto binning = Binning::make(sc.sensor, config.frames.binning);
+  if (!binning) return std::unexpected(binning.error());
+
+  MapParameters p;
+  p.sensor = sc.sensor;
+  p.binning = config.frames.binning;
+  p.frame = binning->frame();
+  p.window = FrameWindow::count;
+  p.n_events = config.frames.n_events;
+  p.stride_events = config.frames.stride_events;
+  p.time_window_us = config.frames.time_window_us;
+  p.time_stride_us = config.frames.time_stride_us;
+  p.values = config.frames.values;
+  p.compress = std::min(config.match.compress, p.frame.width);
+  p.fov_rad = sc.camera.hfov_deg * std::numbers::pi / 180.0;
+  p.delta_d_m = options.teach.delta_d_m;
+  p.delta_alpha_rad = options.teach.delta_alpha_rad;
+
+  MapWriterOptions wo;
+  wo.overwrite = options.overwrite;
+  wo.sync = options.sync;
+  wo.config_yaml = dump_config(config);
+  auto writer = MapWriter::create(dir, p, wo);
+  if (!writer) return std::unexpected(writer.error());
+  std::error_code ec;
+  for (const char* sub : {"time", "gray"}) {
+    fs::create_directories(dir / sub, ec);
+    if (ec) return fail(ErrorCode::io, (dir / sub).string() + ": cannot create directory: " + ec.message());
+  }
+  const double teach_speed = route.speed_mps;
+  const std::string sim_yaml =
+      fmt::format("# evtr sim teach: the world, route and seed this map was taught with.\n"
+                  "world: {}\nroute: {}\nteach_seed: {}\nteach_speed_mps: {}\nspeed_overridden: {}\n"
+                  "control_rate_hz: {}\n",
+                  world.name, route.name, options.seed, teach_speed, options.speed_mps > 0.0, options.control_rate_hz) +
+      sim::sim_config_yaml(sc, world, route);
+  if (auto ok = detail::write_text_atomic(dir / "world.yaml", world.source); !ok) return std::unexpected(ok.error());
+  if (auto ok = detail::write_text_atomic(dir / "sim.yaml", sim_yaml); !ok) return std::unexpected(ok.error());
+
+  auto made = sim::Simulator::make(world, sc, route.start);
+  if (!made) return std::unexpected(made.error());
+  sim::Simulator& sim = **made;
+  auto count = CountWindowFramer::make(*binning, static_cast<std::size_t>(p.n_events),
+                                       static_cast<std::size_t>(p.stride_events));
+  if (!count) return std::unexpected(count.error());
+  auto timed = TimeWindowFramer::make(*binning, p.time_window_us, p.time_stride_us);
+  if (!timed) return std::unexpected(timed.error());
+
+  BinaryFrame time_frame{p.frame.width, p.frame.height,
+                         std::vector<std::uint8_t>(static_cast<std::size_t>(p.frame.width) * static_cast<std::size_t>(p.frame.height), 0)};
+  GrayFrame gray_frame;
+  bool have_gray = false;
+  std::optional<Error> failure;
+  auto recorder = TeachRecorder::make(options.teach, [&](const MapNode& node, FrameView frame) -> Result<void> {
+    if (auto ok = writer->append(node, frame); !ok) return ok;
+    const std::string name = fmt::format("{:06d}.png", node.id);
+    if (auto ok = write_frame_png(time_frame.view(), dir / "time" / name); !ok) return ok;
+    if (!have_gray) return fail(ErrorCode::state, "teach: no conventional frame before node " + std::to_string(node.id));
+    return sim::write_gray_png(dir / "gray" / name, gray_frame.width, gray_frame.height, gray_frame.data);
+  });
+  if (!recorder) return std::unexpected(recorder.error());
+
+  sim::ScriptedOperator op(route);
+  const double nominal_s = route.length_m() / std::max(0.05, route.speed_mps);
+  double turns = 0.0;
+  for (const auto& st : route.steps) turns += st.is_turn ? std::fabs(st.turn_rad) : std::numbers::pi / 2;
+  const TimeUs end_us = from_seconds(3.0 * (nominal_s + turns / route.turn_radps) + 60.0);
+  const TimeUs period = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / options.control_rate_hz)));
+
+  std::string odom_csv = "t_us,x_m,y_m,yaw_rad,v_mps,w_radps\n";
+  std::string truth_csv = "t_us,x_m,y_m,yaw_rad\n";
+  OdometrySample prev = sim.odometry();
+  SimTeachSummary sum;
+  double next_report = 0.0;
+  TimeUs t = 0;
+  while (t < end_us && !failure) {
+    const OdometrySample& o = sim.odometry();
+    truth_csv += pose_line(sim.now_us(), sim.truth());
+    odom_csv += fmt::format("{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f}\n", o.t_us, o.T_odom_base.x_m, o.T_odom_base.y_m,
+                            o.T_odom_base.yaw_rad, o.v_mps, o.w_radps);
+    if (op.done() || sim.collided()) break;
+    sim.command(op.update(sim.truth()));
+    prev = sim.odometry();
+    t += period;
+    sim.advance_to(t);
+    const OdometrySample& cur = sim.odometry();
+
+    // Both windows see the events in time order; a node takes the newest time-window and
+    // conventional frames made up to its own time.
+    auto& events = sim.pending_events();
+    sum.events += events.size();
+    auto& grays = sim.pending_gray();
+    std::span<const Event> rest(events);
+    std::size_t timed_at = 0;
+    while (!rest.empty() && !failure) {
+      const std::size_t used = count->push(rest);
+      const std::size_t upto = static_cast<std::size_t>(rest.data() - events.data()) + used;
+      rest = rest.subspan(used);
+      if (!count->frame_ready()) continue;
+      const TimeUs tf = count->frame_time_us();
+      std::span<const Event> tspan(events.data() + timed_at, upto - timed_at);
+      while (!tspan.empty()) {
+        tspan = tspan.subspan(timed->push(tspan));
+        if (timed->frame_ready()) std::copy_n(timed->frame().data, time_frame.data.size(), time_frame.data.begin());
+      }
+      timed_at = upto;
+      while (!grays.empty() && grays.front().t_us <= tf) {
+        gray_frame = std::move(grays.front());
+        have_gray = true;
+        grays.pop_front();
+      }
+      if (!have_gray && !grays.empty()) {  // the very first frames: take the first conventional frame
+        gray_frame = grays.front();
+        have_gray = true;
+      }
+      if (auto ok = recorder->add(count->frame(), detail::interpolate(prev, cur, tf), tf); !ok) failure = ok.error();
+    }
+    std::span<const Event> tail(events.data() + timed_at, events.size() - timed_at);
+    while (!tail.empty()) {
+      tail = tail.subspan(timed->push(tail));
+      if (timed->frame_ready()) std::copy_n(timed->frame().data, time_frame.data.size(), time_frame.data.begin());
+    }
+    while (!grays.empty()) {
+      gray_frame = std::move(grays.front());
+      have_gray = true;
+      grays.pop_front();
+    }
+    events.clear();
+    if (progress) {
+      const double frac = std::min(1.0, sim.robot().distance_m() / std::max(1e-9, route.length_m()));
+      if (frac >= next_report) {
+        progress(frac);
+        next_report = frac + 0.01;
+      }
+    }
+  }
+  if (failure) return std::unexpected(*failure);
+  sum.collided = sim.collided();
+  if (sum.collided)
+    return fail(ErrorCode::state, fmt::format("teach: the scripted operator hit something at t = {:.2f} s ({:.1f} m)",
+                                              to_seconds(sim.collision_us()), sim.robot().distance_m()));
+  if (!op.done())
+    return fail(ErrorCode::state, fmt::format("teach: the route was not finished within {:.0f} s", to_seconds(end_us)));
+  if (writer->nodes() < 2) return fail(ErrorCode::state, "teach: fewer than two map nodes were stored");
+
+  if (auto ok = detail::write_text_atomic(dir / "odometry.csv", odom_csv); !ok) return std::unexpected(ok.error());
+  if (auto ok = detail::write_text_atomic(dir / "groundtruth.csv", truth_csv); !ok) return std::unexpected(ok.error());
+  writer->set_files({"", "odometry.csv", "groundtruth.csv"});
+  if (auto ok = writer->finish(); !ok) return std::unexpected(ok.error());
+
+  auto built = read_map_nodes(dir);
+  if (!built) return std::unexpected(built.error());
+  sum.nodes = static_cast<std::uint32_t>(built->nodes.size());
+  sum.turning_nodes = static_cast<std::uint32_t>(built->turning_nodes());
+  sum.length_m = sim.robot().distance_m();
+  sum.duration_s = to_seconds(sim.now_us());
+  sum.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (progress) progress(1.0);
+  return sum;
+}
+
+}  // namespace evtr::app

@@ -1,0 +1,25 @@
+#pragma once
+// What the simulator's commands share (app/src/cmd_sim.cpp, app/src/cmd_sim_runs.cpp).
+
+#include <filesystem>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "evtr/common/pose.hpp"
+#include "evtr/common/result.hpp"
+#include "evtr/hw/sim/world.hpp"
+
+namespace evtr::cli {
+
+/// assets/worlds of the source tree: beside the working directory, or above the executable.
+std::filesystem::path worlds_dir();
+/// A world argument is a path, or the name of a shipped world ("smoke", "indoor-1").
+Result<sim::World> load_named_world(const std::string& arg);
+/// "X,Y,YAW_DEG" (metres, degrees) -> pose; the message names --pose.
+Result<Pose2> parse_pose(const std::string& s);
+/// evtr sim teach / repeat / table / ablation, under the `sim` subcommand.
+void register_sim_runs(CLI::App& sim, Registry& registry);
+
+}  // namespace evtr::cli
