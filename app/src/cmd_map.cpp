@@ -1,19 +1,17 @@
 // evtr map info / validate / build: inspect, check and rebuild topometric maps (docs/map-format.md).
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <numbers>
 #include <optional>
-#include <sstream>
 #include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "evtr/app/logs.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/window.hpp"
 #include "evtr/map/map_store.hpp"
@@ -124,79 +122,6 @@ int run_validate(const ValidateOptions& opt, const GlobalOptions& global) {
 // ---------------------------------------------------------------------------------------------
 // evtr map build
 
-struct OdomSample {
-  TimeUs t_us = 0;
-  Pose2 pose;
-};
-
-// Reads an odometry log by its header names (t_us, x_m, y_m, yaw_rad; other columns such as the
-// simulator's v_mps and w_radps are ignored). Repeated times keep the later sample.
-Result<std::vector<OdomSample>> read_odometry(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return fail(ErrorCode::not_found, path.string() + ": cannot open odometry log");
-  auto split = [](const std::string& line) {
-    std::vector<std::string> out;
-    std::stringstream ss(line);
-    std::string f;
-    while (std::getline(ss, f, ',')) {
-      const auto a = f.find_first_not_of(" \t\r"), b = f.find_last_not_of(" \t\r");
-      out.push_back(a == std::string::npos ? "" : f.substr(a, b - a + 1));
-    }
-    return out;
-  };
-  std::string line;
-  if (!std::getline(in, line)) return fail(ErrorCode::format, path.string() + ":1: empty odometry log");
-  const auto header = split(line);
-  int col[4] = {-1, -1, -1, -1};
-  const char* names[4] = {"t_us", "x_m", "y_m", "yaw_rad"};
-  for (std::size_t i = 0; i < header.size(); ++i)
-    for (int k = 0; k < 4; ++k)
-      if (header[i] == names[k]) col[k] = static_cast<int>(i);
-  for (int k = 0; k < 4; ++k)
-    if (col[k] < 0)
-      return fail(ErrorCode::format, fmt::format("{}:1: the header has no column '{}' (needs t_us, x_m, y_m, yaw_rad)",
-                                                 path.string(), names[k]));
-  std::vector<OdomSample> out;
-  int line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const auto f = split(line);
-    OdomSample s;
-    double v[3] = {};
-    bool ok = true;
-    for (int k = 0; k < 4 && ok; ++k) {
-      const auto c = static_cast<std::size_t>(col[k]);
-      if (c >= f.size()) { ok = false; break; }
-      const std::string& t = f[c];
-      const auto* end = t.data() + t.size();
-      const auto r = k == 0 ? std::from_chars(t.data(), end, s.t_us) : std::from_chars(t.data(), end, v[k - 1]);
-      ok = r.ec == std::errc() && r.ptr == end && !t.empty() && (k == 0 || std::isfinite(v[k - 1]));
-    }
-    if (!ok) return fail(ErrorCode::format, fmt::format("{}:{}: cannot read an odometry sample", path.string(), line_no));
-    s.pose = Pose2{v[0], v[1], v[2]};
-    if (!out.empty() && s.t_us < out.back().t_us)
-      return fail(ErrorCode::format, fmt::format("{}:{}: t_us {} goes back (previous {})", path.string(), line_no,
-                                                 s.t_us, out.back().t_us));
-    if (!out.empty() && s.t_us == out.back().t_us) out.back() = s;
-    else out.push_back(s);
-  }
-  if (out.empty()) return fail(ErrorCode::format, path.string() + ": no odometry samples");
-  return out;
-}
-
-// Odometry pose at t by linear interpolation (yaw along the shorter way); none outside the log.
-std::optional<Pose2> pose_at(const std::vector<OdomSample>& log, TimeUs t_us) {
-  if (t_us < log.front().t_us || t_us > log.back().t_us) return std::nullopt;
-  const auto it = std::lower_bound(log.begin(), log.end(), t_us, [](const OdomSample& s, TimeUs t) { return s.t_us < t; });
-  if (it->t_us == t_us || it == log.begin()) return it->pose;
-  const OdomSample& a = *(it - 1);
-  const OdomSample& b = *it;
-  const double f = static_cast<double>(t_us - a.t_us) / static_cast<double>(b.t_us - a.t_us);
-  return Pose2{a.pose.x_m + f * (b.pose.x_m - a.pose.x_m), a.pose.y_m + f * (b.pose.y_m - a.pose.y_m),
-               wrap_angle(a.pose.yaw_rad + f * wrap_angle(b.pose.yaw_rad - a.pose.yaw_rad))};
-}
-
 struct BuildOptions {
   std::string events, odom, groundtruth, out;
   std::int64_t n_events = 0;  // 0: from config
@@ -222,7 +147,7 @@ int run_build(const BuildOptions& opt, const GlobalOptions& global) {
   if (opt.window == "time") c.frames.window = app::WindowKind::time;
   if (auto ok = app::validate(c, "options"); !ok) return report(ok.error());
 
-  auto odom = read_odometry(opt.odom);
+  auto odom = app::read_odometry(opt.odom);
   if (!odom) return report(odom.error());
   auto source = open_event_file(opt.events, c.open_options());
   if (!source) return report(source.error());
@@ -258,7 +183,7 @@ int run_build(const BuildOptions& opt, const GlobalOptions& global) {
   std::optional<Error> failure;
   auto on_frame = [&](FrameView f, TimeUs t_us) {
     ++frames;
-    const auto pose = pose_at(*odom, t_us);
+    const auto pose = app::pose_at(*odom, t_us);
     if (!pose) {
       ++outside;
       return;

@@ -40,6 +40,7 @@ void register_all(CLI::App& app, Registry& registry) {
   register_config(app, registry);
   register_sim(app, registry);
   register_map(app, registry);
+  register_eval(app, registry);
 }
 
 void register_config(CLI::App& app, Registry& registry) {
