@@ -111,6 +111,35 @@ TEST(Robot, RunToRunErrorsDifferBySeedAndScaleWithErrorScale) {
   EXPECT_NEAR(yaw_after(4, 0.0), 0.0, 1e-9);
 }
 
+TEST(Robot, OdomScaleStretchesMeasuredTravelOnTopOfTheSurfaceErrors) {
+  // Both encoders read 1 % long on the surface; odom_scale 1.1 on top: a straight drive
+  // measures 1.1 * 1.01 of the true distance and stays straight, an in-place turn 1.1 * 1.01
+  // of the true angle.
+  auto run = [](double odom_scale, double v, double w) {
+    RobotConfig cfg;
+    cfg.odom_scale = odom_scale;
+    SimRobot r(cfg, one_surface(0.01, 0.01), 7);
+    r.reset(Pose2{}, 0);
+    TimeUs t = 0;
+    drive(r, v, w, 4.0, t);
+    drive(r, 0.0, 0.0, 1.0, t);
+    return r;
+  };
+  const SimRobot straight = run(1.1, 1.0, 0.0);
+  const double d = straight.distance_m();
+  ASSERT_GT(d, 3.0);
+  EXPECT_NEAR(straight.truth().x_m, d, 1e-9);
+  EXPECT_NEAR(straight.odometry().T_odom_base.x_m, 1.1 * 1.01 * d, 1e-3);
+  EXPECT_NEAR(straight.odometry().T_odom_base.y_m, 0.0, 1e-9);
+  EXPECT_NEAR(straight.odometry().T_odom_base.yaw_rad, 0.0, 1e-12);
+  const SimRobot nominal = run(1.0, 1.0, 0.0);
+  EXPECT_NEAR(straight.odometry().T_odom_base.x_m / nominal.odometry().T_odom_base.x_m, 1.1, 1e-9);
+  EXPECT_NEAR(nominal.truth().x_m, d, 1e-12);  // the knob changes the measurement, not the motion
+
+  const SimRobot turn = run(0.9, 0.0, 0.5);
+  EXPECT_NEAR(turn.odometry().T_odom_base.yaw_rad, 0.9 * 1.01 * turn.truth().yaw_rad, 1e-4);
+}
+
 World box_world() {
   auto w = parse_world(R"(
 format: evtr-world/1

@@ -74,8 +74,11 @@ void SimRobot::odometry_tick(TimeUs t_us, int surface) noexcept {
   const double dt_s = to_seconds(t_us - last_tick_us_);
   if (dt_s <= 0) return;
   const double noise = run_[static_cast<std::size_t>(surface)].noise_mps;
-  const double dl = enc_left_m_ + noise * dt_s * noise_rng_.normal();
-  const double dr = enc_right_m_ + noise * dt_s * noise_rng_.normal();
+  // odom_scale is a calibration error of the whole base (a wrong wheel radius): both wheels alike,
+  // so distances and turns read k times what was driven while straight legs stay straight.
+  const double k = config_.odom_scale;
+  const double dl = k * (enc_left_m_ + noise * dt_s * noise_rng_.normal());
+  const double dr = k * (enc_right_m_ + noise * dt_s * noise_rng_.normal());
   enc_left_m_ = enc_right_m_ = 0.0;
   const double ds = 0.5 * (dl + dr), dth = (dr - dl) / config_.b_eff_m;
   Pose2& p = odom_.T_odom_base;

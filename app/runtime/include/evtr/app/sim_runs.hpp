@@ -90,6 +90,7 @@ struct SimRepeatOptions {
   double localise_speed_mps = 0.15;   ///< creep speed while looking for the first event frames
   double localise_max_m = 0.6;     ///< give up localising after creeping this far
   bool keep_curves = false;        ///< keep the correlation curves of the last match (for snapshots)
+  std::optional<double> odom_scale;  ///< overrides sim::RobotConfig::odom_scale (odometry scale error; default 1)
 };
 
 /// One row of trajectory.csv.

@@ -1,6 +1,7 @@
 #pragma once
 /// The simulated AgileX Scout Mini: velocity and acceleration limits, skid-steer slip, wheel
-/// encoders with per-floor scale errors and noise, 50 Hz odometry, and ground truth.
+/// encoders with per-floor scale errors and noise, a global odometry scale error, 50 Hz odometry,
+/// and ground truth.
 
 #include <cstdint>
 #include <vector>
@@ -22,6 +23,7 @@ struct RobotConfig {
   BaseLimits limits{};          ///< 2.5 m/s, 2.5 rad/s, 1.5 m/s^2, 3 rad/s^2
   double odom_rate_hz = 50.0;   ///< odometry tick rate (the 0x221 / 0x311 period)
   double error_scale = 1.0;     ///< multiplies every run-to-run error (sigmas, noise); 0 = repeatable
+  double odom_scale = 1.0;      ///< multiplies the measured wheel travel (1.1: odometry reports 10 % more distance than driven)
 };
 
 /// The robot's true and measured state. Single-threaded; owned by the Simulator.
