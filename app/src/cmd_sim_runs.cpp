@@ -137,6 +137,8 @@ void register_sim_runs(CLI::App& sim, Registry& registry) {
   repeat->add_flag("--no-plots", ro->no_plots, "Do not draw the plots");
   repeat->add_flag("--force", ro->force, "Replace an existing run directory");
   repeat->callback([ro, &registry] { registry.action = [ro, &registry] { return run_repeat(*ro, registry.global); }; });
+
+  register_suite(sim, registry);
 }
 
 }  // namespace evtr::cli

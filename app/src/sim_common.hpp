@@ -21,5 +21,7 @@ Result<sim::World> load_named_world(const std::string& arg);
 Result<Pose2> parse_pose(const std::string& s);
 /// evtr sim teach / repeat / table / ablation, under the `sim` subcommand.
 void register_sim_runs(CLI::App& sim, Registry& registry);
+/// evtr sim table / ablation (app/src/cmd_suite.cpp); called by register_sim_runs.
+void register_suite(CLI::App& sim, Registry& registry);
 
 }  // namespace evtr::cli
