@@ -66,6 +66,7 @@ struct RepeatCli {
   double speed = 0.0;
   double fixed_latency_us = 0.0;
   double max_seconds = 0.0;
+  double odom_scale = 0.0;
   bool no_global = false;
   bool no_plots = false;
   bool force = false;
@@ -84,6 +85,7 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   opt.max_duration_s = o.max_seconds;
   opt.global_localisation = !o.no_global;
   if (o.fixed_latency_us > 0) opt.latency = {false, o.fixed_latency_us};
+  if (o.odom_scale > 0) opt.odom_scale = o.odom_scale;
   if (!o.start.empty()) {
     auto p = parse_pose(o.start);
     if (!p) return report({ErrorCode::invalid_argument, "--start" + p.error().message.substr(6)});
@@ -132,6 +134,8 @@ void register_sim_runs(CLI::App& sim, Registry& registry) {
   repeat->add_option("--fixed-latency-us", ro->fixed_latency_us,
                      "Every match takes this long in virtual time (default: as long as it took to compute)");
   repeat->add_option("--start", ro->start, "Start pose X,Y,YAW_DEG in the world (default: the taught start)");
+  repeat->add_option("--odom-scale", ro->odom_scale, "Odometry scale error of the repeat's base (1.1: reports 10 % too far)")
+      ->check(CLI::Range(0.5, 2.0));
   repeat->add_flag("--no-global", ro->no_global, "Start at node 0 without global localisation");
   repeat->add_option("--max-seconds", ro->max_seconds, "Time budget in simulated seconds (0: automatic)")->capture_default_str();
   repeat->add_flag("--no-plots", ro->no_plots, "Do not draw the plots");

@@ -18,7 +18,7 @@ frames:
 match:
   compress: 8  # C_k: columns summed per compressed column (1 = none)
   fov_deg: 70  # horizontal field of view of the lens, degrees
-  subpixel: false  # angles from the parabolic sub-pixel offset
+  subpixel: true  # angles from the parabolic sub-pixel offset
   method: fast  # fast, reference, concatenated or naive
 # teach node spacing (paper III-B)
 teach:
@@ -27,7 +27,7 @@ teach:
 # repeat localiser (paper III-C, docs/repeat.md)
 repeat:
   search_half_width: 4  # s: nodes matched on either side of the goal
-  g_theta: 0.0015  # lateral gain per correction (paper); applied as g_theta * paper_rate_hz per second
+  g_theta: 0.006  # lateral gain per correction (paper); applied as g_theta * paper_rate_hz per second
   g_rho: 1.5e-05  # along-path gain per correction (paper); applied as g_rho * paper_rate_hz per second
   paper_rate_hz: 300  # correction rate the paper's gains belong to
   max_correction_dt_s: 0.1  # longest time one correction integrates over, s
@@ -37,12 +37,14 @@ repeat:
   camera_x_m: 0.2  # camera position on the base, forwards, m
   camera_y_m: 0  # camera position on the base, to the left, m
   min_score: 0.1  # no correction below this best normalised score
-  threshold_on: score  # score (normalised) or raw (rho, as the paper): what rho_bar applies to
+  threshold_on: score  # score (normalised), raw (rho, as the paper), relative (score / best score in the window) or peak (best node; rho_bar = its margin over the window mean): what rho_bar applies to
   rho_bar: 0.1  # along-path noise threshold (Eq. 8)
   global_min_score: 0.3  # global localisation refuses to start below this best score
   relocalise_half_width: 20  # nodes searched either side when resuming from lost
   lost_score: 0.08  # below this best score the robot may be lost ...
   lost_distance_m: 1  # ... once it has travelled this far, m
+  min_correction_speed_mps: 0.1  # below this speed corrections integrate proportionally less time, m/s (our addition)
+  turn_correction: false  # at turning goals correct the goal heading from the goal node's offset (our addition)
 # localiser of the NCC baselines (Dall'Osto et al.)
 baseline:
   search_half_width: 3  # sr: nodes searched either side of the goal (their launch files: 3)

@@ -12,7 +12,7 @@ namespace {
 TEST(RepeatConfig, DefaultsAreThePapersTableIII) {
   const Config c;
   EXPECT_EQ(c.repeat.search_half_width, 4);
-  EXPECT_EQ(c.repeat.g_theta, 1.5e-3);
+  EXPECT_EQ(c.repeat.g_theta, 6e-3);  // tuned in the simulator (docs/results.md); the paper: 1.5e-3
   EXPECT_EQ(c.repeat.g_rho, 1.5e-5);
   EXPECT_EQ(c.control.controller, ControllerKind::smc);
   const LocaliserConfig l = c.localiser_config(0.2, false);

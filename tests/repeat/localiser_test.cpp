@@ -33,6 +33,7 @@ std::vector<MapNode> straight(std::size_t n, std::vector<std::size_t> turning = 
 LocaliserConfig test_config() {
   LocaliserConfig c;
   c.T_base_camera = {0.05, 0.0, 0.0};
+  c.min_correction_speed_mps = 0.0;  // the hand-computed cases hold the robot still
   return c;
 }
 
@@ -226,8 +227,10 @@ TEST(Localiser, NoCorrectionAtLowScoreTurningNodesOrOutsideTheSegment) {
     EXPECT_FALSE(l.last_correction().applied);
     EXPECT_NEAR(l.goal().T_odom_goal.y_m, 0.0, 0.0);
   }
-  {  // turning node
-    Localiser l = make(straight(20, {6}));
+  {  // turning node (without the turn correction: the paper's rule)
+    LocaliserConfig cfg = test_config();
+    cfg.turn_correction = false;
+    Localiser l = make(straight(20, {6}), cfg);
     start_at(l, 5, {1.0, 0.0, 0.0});
     ASSERT_TRUE(l.goal().stop);
     l.update({1.0, 0.0, 0.0}, 10'000, matches_for(l, 0.5, {{5, cm(0.5, 0.1)}, {6, cm(0.5, 0.1)}}));
@@ -405,6 +408,36 @@ TEST(Localiser, CircularRoutesWrap) {
   l.advance(l.goal().T_odom_goal);
   EXPECT_EQ(l.goal().index, 1u);
   EXPECT_EQ(l.state(), LocaliserState::repeating);
+}
+
+TEST(Localiser, TurnCorrectionByHand) {
+  // Node 6 is a turning node: the same place as node 5, turned 15 degrees left.
+  LocaliserConfig cfg = test_config();
+  cfg.turn_correction = true;
+  Localiser l = make(straight(20, {6}), cfg);
+  start_at(l, 5, {1.0, 0.0, 0.0});
+  ASSERT_TRUE(l.goal().stop);
+  const double goal_yaw = l.goal().T_odom_goal.yaw_rad;
+  ASSERT_NEAR(goal_yaw, 15.0 * kDeg, 1e-12);
+  // Odometry: the robot has turned 10 degrees (5 to go). The goal node's frame says the robot is
+  // 8 degrees right of the taught heading (theta = -8 deg): it has really turned 7 degrees, so
+  // odometry over-reports the turn by 3 degrees and the goal must turn 3 degrees further left.
+  const Pose2 pose{1.0, 0.0, 10.0 * kDeg};
+  l.update(pose, 100'000, matches_for(l, 0.05, {{5, cm(0.5, 0.0)}, {6, cm(0.5, -8.0 * kDeg)}}));
+  const Correction& c = l.last_correction();
+  ASSERT_TRUE(c.applied);
+  EXPECT_TRUE(c.turning);
+  EXPECT_NEAR(c.dtheta_rad, -8.0 * kDeg - (-5.0 * kDeg), 1e-12);  // err = theta - (yaw - goal yaw)
+  EXPECT_NEAR(c.dt_s, 0.1, 1e-12);
+  EXPECT_NEAR(c.rotation_rad, -kK_theta * (-3.0 * kDeg) * 0.1, 1e-15);
+  EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, goal_yaw + c.rotation_rad, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, 1.0, 1e-12);  // only the heading changes
+  EXPECT_NEAR(l.goal().T_odom_goal.y_m, 0.0, 1e-12);
+  // Away from the turning goal nothing is corrected.
+  Localiser far = make(straight(20, {6}), cfg);
+  start_at(far, 5, {1.0, 0.0, 0.0});
+  far.update({0.8, 0.0, 10.0 * kDeg}, 100'000, matches_for(far, 0.05, {{5, cm(0.5, 0.0)}, {6, cm(0.5, -8.0 * kDeg)}}));
+  EXPECT_FALSE(far.last_correction().applied);
 }
 
 }  // namespace

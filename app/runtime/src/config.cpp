@@ -35,7 +35,9 @@ std::string enum_name(CorrelationMethod m) {
   }
   return "fast";
 }
-std::string enum_name(AlongPathThreshold t) { return t == AlongPathThreshold::score ? "score" : "raw"; }
+std::string enum_name(AlongPathThreshold t) {
+  return t == AlongPathThreshold::score ? "score" : t == AlongPathThreshold::raw ? "raw" : t == AlongPathThreshold::relative ? "relative" : "peak";
+}
 std::string enum_name(ControllerKind k) { return k == ControllerKind::smc ? "smc" : "polar"; }
 
 template <class E>
@@ -49,6 +51,8 @@ bool enum_parse(const std::string& s, E& out) {
   } else if constexpr (std::is_same_v<E, AlongPathThreshold>) {
     if (s == "score") { out = AlongPathThreshold::score; return true; }
     if (s == "raw") { out = AlongPathThreshold::raw; return true; }
+    if (s == "relative") { out = AlongPathThreshold::relative; return true; }
+    if (s == "peak") { out = AlongPathThreshold::peak; return true; }
   } else if constexpr (std::is_same_v<E, ControllerKind>) {
     if (s == "smc") { out = ControllerKind::smc; return true; }
     if (s == "polar") { out = ControllerKind::polar; return true; }
@@ -65,7 +69,7 @@ template <class E>
 std::string enum_choices() {
   if constexpr (std::is_same_v<E, WindowKind>) return "count, time";
   else if constexpr (std::is_same_v<E, FrameValues>) return "zero_one, signed";
-  else if constexpr (std::is_same_v<E, AlongPathThreshold>) return "score, raw";
+  else if constexpr (std::is_same_v<E, AlongPathThreshold>) return "score, raw, relative, peak";
   else if constexpr (std::is_same_v<E, ControllerKind>) return "smc, polar";
   else return "fast, reference, concatenated, naive";
 }
@@ -219,12 +223,14 @@ void visit(RepeatSection& c, V& v) {
   v.field("camera_x_m", c.camera_x_m, "camera position on the base, forwards, m");
   v.field("camera_y_m", c.camera_y_m, "camera position on the base, to the left, m");
   v.field("min_score", c.min_score, "no correction below this best normalised score");
-  v.field("threshold_on", c.threshold_on, "score (normalised) or raw (rho, as the paper): what rho_bar applies to");
+  v.field("threshold_on", c.threshold_on, "score (normalised), raw (rho, as the paper), relative (score / best score in the window) or peak (best node; rho_bar = its margin over the window mean): what rho_bar applies to");
   v.field("rho_bar", c.rho_bar, "along-path noise threshold (Eq. 8)");
   v.field("global_min_score", c.global_min_score, "global localisation refuses to start below this best score");
   v.field("relocalise_half_width", c.relocalise_half_width, "nodes searched either side when resuming from lost");
   v.field("lost_score", c.lost_score, "below this best score the robot may be lost ...");
   v.field("lost_distance_m", c.lost_distance_m, "... once it has travelled this far, m");
+  v.field("min_correction_speed_mps", c.min_correction_speed_mps, "below this speed corrections integrate proportionally less time, m/s (our addition)");
+  v.field("turn_correction", c.turn_correction, "at turning goals correct the goal heading from the goal node's offset (our addition)");
 }
 template <class V>
 void visit(BaselineSection& c, V& v) {
@@ -327,6 +333,8 @@ LocaliserConfig Config::localiser_config(double goal_spacing_m, bool circular) c
   l.lost_score = repeat.lost_score;
   l.lost_distance_m = repeat.lost_distance_m;
   l.circular = circular;
+  l.turn_correction = repeat.turn_correction;
+  l.min_correction_speed_mps = repeat.min_correction_speed_mps;
   return l;
 }
 

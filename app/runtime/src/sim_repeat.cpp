@@ -304,6 +304,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   sc.seed = options.seed;
   sc.events = uses_events(method);
   sc.gray = uses_gray(method);
+  if (options.odom_scale) sc.robot.odom_scale = *options.odom_scale;
   const Pose2 start = options.start.value_or(route->start);
   auto made = sim::Simulator::make(m.world, sc, start);
   if (!made) return std::unexpected(made.error());
@@ -368,6 +369,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   const TimeUs period = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / options.control_rate_hz)));
   const double dt_s = to_seconds(period);
 
+  const bool subpixel = uses_events(method) && config.match.subpixel;
   std::vector<double> latencies;
   std::vector<CandidateMatch> scratch;
   InFlight flight;
@@ -429,11 +431,13 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
     if (!use.empty()) {
       loc.update(pose, t_c, use);
       row.correction = loc.last_correction();
-      if (row.correction.applied) ++correction_count;
-      for (std::size_t i = 0; i < win.size(); ++i)
-        row.candidates.push_back({win[i], use[i].offset_px * 1.0, use[i].score});
+      if (row.correction.applied) {
+        ++correction_count;
+        for (std::size_t i = 0; i < win.size(); ++i)
+          row.candidates.push_back({win[i], subpixel ? use[i].offset_subpx : use[i].offset_px * 1.0, use[i].score});
+        res.corrections.push_back(std::move(row));
+      }
     }
-    res.corrections.push_back(std::move(row));
     flight.active = false;
   };
 
@@ -525,7 +529,8 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
       row.goal_odom = loc.goal().T_odom_goal;
       row.nearest = tracker.nearest(row.truth.t());
       if (loc.state() == LocaliserState::repeating) {
-        const double err = std::fabs(static_cast<double>(row.goal - row.nearest));
+        // The robot is on the segment from goal k-1 to goal k: k-1 is its current node.
+        const double err = std::fabs(static_cast<double>(row.goal - 1 - row.nearest));
         goal_err_max = std::max(goal_err_max, err);
         ++goal_err_n;
         if (err <= 1.0) ++goal_err_ok;

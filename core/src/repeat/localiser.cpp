@@ -24,12 +24,13 @@ Result<void> validate(const LocaliserConfig& c) {
   if (!(c.turning_tolerance_m > 0.0)) return bad("turning_tolerance_m", "must be > 0");
   if (!(c.min_score >= 0.0 && c.min_score <= 1.0)) return bad("min_score", "must be in [0, 1]");
   if (!(c.rho_bar >= 0.0)) return bad("rho_bar", "must be >= 0");
-  if (c.threshold_on == AlongPathThreshold::score && c.rho_bar > 1.0)
-    return bad("rho_bar", "must be in [0, 1] when applied to the normalised score");
+  if (c.threshold_on != AlongPathThreshold::raw && c.rho_bar > 1.0)
+    return bad("rho_bar", "must be in [0, 1] when applied to the normalised or relative score");
   if (!(c.global_min_score >= 0.0 && c.global_min_score <= 1.0)) return bad("global_min_score", "must be in [0, 1]");
   if (c.relocalise_half_width < c.search_half_width) return bad("relocalise_half_width", "must be >= search_half_width");
   if (!(c.lost_score >= 0.0 && c.lost_score <= 1.0)) return bad("lost_score", "must be in [0, 1]");
   if (!(c.lost_distance_m > 0.0)) return bad("lost_distance_m", "must be > 0");
+  if (!(c.min_correction_speed_mps >= 0.0)) return bad("min_correction_speed_mps", "must be >= 0");
   return {};
 }
 
@@ -48,6 +49,12 @@ Localiser::Localiser(std::vector<MapNode> nodes, const LocaliserConfig& config)
   weights_.reserve(w);
   offsets_.reserve(w);
   candidates_.reserve(std::max(nodes_.size(), static_cast<std::size_t>(2 * config_.relocalise_half_width + 1)));
+  // Arc length of the taught route at each node: along-path offsets are distances, so the turning
+  // nodes of an in-place turn (all at one place) are at the same offset.
+  arc_m_.assign(nodes_.size(), 0.0);
+  for (std::size_t i = 1; i < nodes_.size(); ++i)
+    arc_m_[i] = arc_m_[i - 1] + (nodes_[i].T_odom_base.t() - nodes_[i - 1].T_odom_base.t()).norm();
+  closing_m_ = nodes_.size() > 1 ? (nodes_.front().T_odom_base.t() - nodes_.back().T_odom_base.t()).norm() : 0.0;
 }
 
 double Localiser::progress(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) noexcept {
@@ -80,6 +87,36 @@ bool Localiser::along_path_offset(std::span<const double> offsets, std::span<con
   }
   if (!(den > 0.0)) return false;
   drho = num / den - u;
+  return true;
+}
+
+double Localiser::arc_offset(std::uint32_t node, int index_offset) const noexcept {
+  // Unwrapped node k-1 + index_offset; on a circular map the arc length continues past the end.
+  const auto n = static_cast<std::int64_t>(nodes_.size());
+  const std::int64_t prev = static_cast<std::int64_t>(prev_index_);
+  const std::int64_t j = prev + index_offset;
+  double s = arc_m_[node] - arc_m_[prev_index_];
+  if (j >= n) s += arc_m_.back() + closing_m_;
+  if (j < 0) s -= arc_m_.back() + closing_m_;
+  return s / config_.goal_spacing_m;
+}
+
+bool Localiser::peak_offset(std::span<const double> offsets, std::span<const CandidateMatch> matches, std::size_t best,
+                            double margin, double u, double& drho) noexcept {
+  const std::size_t n = std::min(offsets.size(), matches.size());
+  if (n < 3 || best >= n) return false;
+  double mean = 0.0;
+  for (std::size_t i = 0; i < n; ++i) mean += matches[i].score;
+  mean /= static_cast<double>(n);
+  if (!(matches[best].score - mean >= margin)) return false;  // a flat window says nothing about progress
+  double at = offsets[best];
+  // Parabolic refinement between window neighbours that are route neighbours (offsets one apart).
+  if (best > 0 && best + 1 < n && offsets[best] - offsets[best - 1] == 1.0 && offsets[best + 1] - offsets[best] == 1.0) {
+    const double a = matches[best - 1].score, b = matches[best].score, c = matches[best + 1].score;
+    const double den = a - 2.0 * b + c;
+    if (den < 0.0) at += std::clamp(0.5 * (a - c) / den, -0.5, 0.5);
+  }
+  drho = at - u;
   return true;
 }
 
@@ -177,6 +214,7 @@ void Localiser::start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us
   prev_index_ = node;
   prev_goal_ = T_odom_base;
   last_correction_us_ = t_us;
+  last_update_us_ = t_us;
   last_pose_ = T_odom_base;
   weak_distance_m_ = 0.0;
   last_ = {};
@@ -231,6 +269,11 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
   if (state_ != LocaliserState::repeating) return state_;
   const double travelled_m = (T_odom_base.t() - last_pose_.t()).norm();
   last_pose_ = T_odom_base;
+  struct UpdateTime {  // last_update_us_ is the time of the previous update(), whatever it did
+    TimeUs& at;
+    TimeUs now;
+    ~UpdateTime() { at = now; }
+  } stamp{last_update_us_, t_us};
   if (matches.size() != window_.size() || matches.empty()) return advance(T_odom_base);
 
   std::size_t best = 0;
@@ -253,6 +296,26 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
     weak_distance_m_ = 0.0;
   }
 
+  // At a turning goal the robot turns on the spot towards the goal's heading. The goal node's
+  // offset says how far the robot is turned from the taught heading there; odometry says how far
+  // it is from the goal heading. The difference is the odometry's heading error, which in-place
+  // turns of a skid-steer base make large: rotate the goal by it (our addition to the paper).
+  if (config_.turn_correction && nodes_[goal_.index].kind == NodeKind::turning && i_goal >= 0 &&
+      matches[static_cast<std::size_t>(i_goal)].score >= config_.min_score &&
+      (goal_.T_odom_goal.t() - T_odom_base.t()).norm() < config_.turning_tolerance_m) {
+    const double dt_s = std::clamp(to_seconds(t_us - last_correction_us_), 0.0, config_.max_correction_dt_s);
+    last_correction_us_ = t_us;
+    const double odom_rad = wrap_angle(T_odom_base.yaw_rad - goal_.T_odom_goal.yaw_rad);
+    const double err = matches[static_cast<std::size_t>(i_goal)].theta_rad - odom_rad;
+    last_.dt_s = dt_s;
+    last_.dtheta_rad = err;
+    last_.rotation_rad = -config_.g_theta * config_.paper_rate_hz * err * dt_s;
+    goal_.T_odom_goal.yaw_rad = wrap_angle(goal_.T_odom_goal.yaw_rad + last_.rotation_rad);
+    last_.applied = true;
+    last_.turning = true;
+    return advance(T_odom_base);
+  }
+
   // Like with like: the camera now against where the camera was at goals k-1 and k (the goals
   // are base poses; comparing the camera with them would put u a camera offset ahead).
   const Pose2& T_bc = config_.T_base_camera;
@@ -266,8 +329,15 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
   if (usable) {
     // Per-second gains times the time since the last applied correction: the total correction
     // over a stretch of route does not depend on the frame rate (docs/repeat.md).
-    const double dt_s = std::clamp(to_seconds(t_us - last_correction_us_), 0.0, config_.max_correction_dt_s);
+    const double dt_raw_s = std::clamp(to_seconds(t_us - last_correction_us_), 0.0, config_.max_correction_dt_s);
     last_correction_us_ = t_us;
+    // Corrections integrate over time only while the base drives: a robot stopped (or creeping)
+    // with a persistent offset, e.g. just after an in-place turn, would otherwise turn its goal
+    // without bound. Below min_correction_speed the time counts in proportion to the speed.
+    const double elapsed_s = to_seconds(t_us - last_update_us_);
+    const double speed = elapsed_s > 0.0 ? travelled_m / elapsed_s : 0.0;
+    const double dt_s =
+        config_.min_correction_speed_mps > 0.0 ? dt_raw_s * std::min(1.0, speed / config_.min_correction_speed_mps) : dt_raw_s;
     last_.dt_s = dt_s;
     last_.dtheta_rad = (1.0 - u) * matches[static_cast<std::size_t>(i_prev)].theta_rad +
                        u * matches[static_cast<std::size_t>(i_goal)].theta_rad;
@@ -277,13 +347,23 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
     weights_.clear();
     offsets_.clear();
     for (std::size_t i = 0; i < matches.size(); ++i) {
-      weights_.push_back(config_.threshold_on == AlongPathThreshold::score ? matches[i].score : matches[i].rho);
-      offsets_.push_back(window_offset_[i]);
+      const double best_score = matches[best].score > 0.0 ? matches[best].score : 1.0;
+      weights_.push_back(config_.threshold_on == AlongPathThreshold::score  ? matches[i].score
+                         : config_.threshold_on == AlongPathThreshold::raw ? matches[i].rho
+                                                                            : matches[i].score / best_score);
+      offsets_.push_back(arc_offset(window_[i], window_offset_[i]));
     }
     double drho = 0.0;
-    if (along_path_offset(offsets_, weights_, config_.rho_bar, u, drho)) {
+    const bool along = config_.threshold_on == AlongPathThreshold::peak
+                           ? peak_offset(offsets_, matches, best, config_.rho_bar, u, drho)
+                           : along_path_offset(offsets_, weights_, config_.rho_bar, u, drho);
+    if (along) {
       last_.drho = drho;
       last_.shift_m = -config_.g_rho * config_.paper_rate_hz * drho * config_.goal_spacing_m * dt_s;
+      // Never push the goal beyond two steps ahead: a goal pushed faster than the robot drives
+      // would run away from it (seen right after in-place turns with large gains).
+      const double len = (goal_.T_odom_goal.t() - T_odom_base.t()).norm();
+      last_.shift_m = std::min(last_.shift_m, std::max(0.0, 2.0 * config_.goal_spacing_m - len));
       goal_.T_odom_goal = scale_towards(T_odom_base, goal_.T_odom_goal, last_.shift_m);
     }
     last_.applied = true;

@@ -19,6 +19,8 @@ namespace evtr {
 enum class AlongPathThreshold : std::uint8_t {
   score,  ///< the normalised score (does not depend on N or C_k; the default)
   raw,    ///< the raw correlation maximum rho_j, as in the paper's Eq. 8
+  relative,  ///< the score divided by the window's best score (rho_bar in [0, 1]: a fraction of the best)
+  peak,      ///< not Eq. 8: the best node, refined by a parabola through its neighbours' scores, when its score exceeds the window's mean by rho_bar
 };
 
 /// Localiser parameters (defaults: the paper's Table III; gains in the paper's per-correction form).
@@ -41,6 +43,8 @@ struct LocaliserConfig {
   double lost_score = 0.08;             ///< below this best score the robot may be lost ...
   double lost_distance_m = 1.0;         ///< ... once it has travelled this far without a better one
   bool circular = false;                ///< after the last node continue with node 0
+  bool turn_correction = false;         ///< at turning goals, correct the goal heading from the goal node's offset (our addition)
+  double min_correction_speed_mps = 0.1;  ///< below this speed lateral and along-path corrections integrate proportionally less time
 };
 
 /// Checks ranges; the message is "<field>: <why>" so callers can prefix where the field came from.
@@ -72,6 +76,7 @@ struct Correction {
   double dt_s = 0.0;          ///< time the correction integrated over
   double rotation_rad = 0.0;  ///< rotation applied to the goal about the robot
   double shift_m = 0.0;       ///< change of the robot -> goal distance
+  bool turning = false;       ///< a heading correction at a turning goal (turn_correction)
 };
 
 /// The localiser. Single-threaded: owned by the repeat loop. Per-frame calls (window(), update(),
@@ -128,6 +133,12 @@ class Localiser {
   /// false (no along-path correction) when no weight is positive.
   static bool along_path_offset(std::span<const double> offsets, std::span<const double> values, double rho_bar,
                                 double u, double& drho) noexcept;
+  /// The `peak` alternative to Eq. 8: the offset of the best-scoring node (index `best`), moved by
+  /// a parabola through its neighbours' scores, minus u; false (no correction) unless its score
+  /// exceeds the window's mean score by `margin` (a flat window carries no along-path information,
+  /// while Eq. 8's weighted mean would then return the window's centre).
+  static bool peak_offset(std::span<const double> offsets, std::span<const CandidateMatch> matches, std::size_t best,
+                          double margin, double u, double& drho) noexcept;
 
  private:
   Localiser(std::vector<MapNode> nodes, const LocaliserConfig& config);
@@ -136,6 +147,7 @@ class Localiser {
   void set_goal(std::size_t k) noexcept;
   void fill_window() noexcept;
   void fill_around(std::vector<std::uint32_t>& out, std::size_t center, int half_width) const noexcept;
+  double arc_offset(std::uint32_t node, int index_offset) const noexcept;
   bool reached(const Pose2& T_odom_base) const noexcept;
 
   std::vector<MapNode> nodes_;
@@ -150,6 +162,9 @@ class Localiser {
   std::vector<double> offsets_;      // scratch: window_offset_ as doubles
   std::vector<std::uint32_t> candidates_;
   TimeUs last_correction_us_ = 0;
+  TimeUs last_update_us_ = 0;
+  std::vector<double> arc_m_;        // arc length of the route at each node
+  double closing_m_ = 0.0;           // last node -> node 0 (circular maps)
   Pose2 last_pose_;
   double weak_distance_m_ = 0.0;
   Correction last_;

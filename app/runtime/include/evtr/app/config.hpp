@@ -50,7 +50,7 @@ struct FramesConfig {
 struct MatchSection {
   int compress = 8;                                    ///< C_k: columns summed per compressed column (1 = none)
   double fov_deg = 70.0;                               ///< horizontal field of view of the lens
-  bool subpixel = false;                               ///< angles from the parabolic sub-pixel offset
+  bool subpixel = true;                                ///< angles from the parabolic sub-pixel offset (docs/results.md)
   CorrelationMethod method = CorrelationMethod::fast;  ///< fast | reference | concatenated | naive
 };
 
@@ -58,7 +58,7 @@ struct MatchSection {
 /// route is circular come from the map.
 struct RepeatSection {
   int search_half_width = 4;                ///< s: nodes matched on either side of the goal
-  double g_theta = 1.5e-3;                  ///< lateral gain per correction (paper); applied per second as g * paper_rate_hz
+  double g_theta = 6e-3;                    ///< lateral gain per correction (paper: 1.5e-3; docs/results.md); applied per second as g * paper_rate_hz
   double g_rho = 1.5e-5;                    ///< along-path gain per correction (paper)
   double paper_rate_hz = 300.0;             ///< correction rate the paper's gains belong to
   double max_correction_dt_s = 0.1;         ///< longest time one correction integrates over
@@ -74,6 +74,8 @@ struct RepeatSection {
   int relocalise_half_width = 20;           ///< nodes searched either side when resuming from lost
   double lost_score = 0.08;                 ///< below this best score the robot may be lost ...
   double lost_distance_m = 1.0;             ///< ... after travelling this far
+  bool turn_correction = false;             ///< correct the heading at turning goals from the goal node's offset (our addition; off: docs/results.md)
+  double min_correction_speed_mps = 0.1;    ///< below this speed corrections integrate proportionally less time (our addition)
 };
 
 /// The localiser of the NCC baselines (Dall'Osto et al.'s localiser.py: per-image gains at the

@@ -112,7 +112,7 @@ struct CandidateRow {
   double score = 0.0;      ///< normalised score
 };
 
-/// One row of corrections.csv: a completed match and what it did.
+/// One row of corrections.csv: a match that corrected the goal, and what it did.
 struct CorrectionRow {
   TimeUs frame_us = 0;      ///< time of the frame
   TimeUs t_us = 0;          ///< time the match completed (frame + latency)
@@ -126,7 +126,7 @@ struct CorrectionRow {
 struct SimRepeatResult {
   RunEvaluation evaluation;              ///< result.json and the XTE series
   std::vector<TrajectoryRow> trajectory; ///< per control step
-  std::vector<CorrectionRow> corrections;///< per completed match
+  std::vector<CorrectionRow> corrections;///< per applied correction
   std::vector<TrackSample> teach_truth;  ///< the teach's ground truth (for plots)
   std::string method;                    ///< method name
   std::string world;                     ///< world name
