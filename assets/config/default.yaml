@@ -28,7 +28,7 @@ teach:
 repeat:
   search_half_width: 4  # s: nodes matched on either side of the goal
   g_theta: 0.006  # lateral gain per correction (paper); applied as g_theta * paper_rate_hz per second
-  g_rho: 1.5e-05  # along-path gain per correction (paper); applied as g_rho * paper_rate_hz per second
+  g_rho: 0.01  # along-path gain per correction (paper); applied as g_rho * paper_rate_hz per second
   paper_rate_hz: 300  # correction rate the paper's gains belong to
   max_correction_dt_s: 0.1  # longest time one correction integrates over, s
   lookahead_fraction: 0.65  # a goal is reached within this times Delta_d
@@ -37,8 +37,8 @@ repeat:
   camera_x_m: 0.2  # camera position on the base, forwards, m
   camera_y_m: 0  # camera position on the base, to the left, m
   min_score: 0.1  # no correction below this best normalised score
-  threshold_on: score  # score (normalised), raw (rho, as the paper), relative (score / best score in the window) or peak (best node; rho_bar = its margin over the window mean): what rho_bar applies to
-  rho_bar: 0.1  # along-path noise threshold (Eq. 8)
+  threshold_on: peak  # score (normalised), raw (rho, as the paper), relative (score / best score in the window) or peak (best node; rho_bar = its margin over the window mean): what rho_bar applies to
+  rho_bar: 0.02  # along-path noise threshold (Eq. 8)
   global_min_score: 0.3  # global localisation refuses to start below this best score
   relocalise_half_width: 20  # nodes searched either side when resuming from lost
   lost_score: 0.08  # below this best score the robot may be lost ...

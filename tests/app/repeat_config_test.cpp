@@ -13,7 +13,7 @@ TEST(RepeatConfig, DefaultsAreThePapersTableIII) {
   const Config c;
   EXPECT_EQ(c.repeat.search_half_width, 4);
   EXPECT_EQ(c.repeat.g_theta, 6e-3);  // tuned in the simulator (docs/results.md); the paper: 1.5e-3
-  EXPECT_EQ(c.repeat.g_rho, 1.5e-5);
+  EXPECT_EQ(c.repeat.g_rho, 1e-2);  // tuned with the peak along-path estimate; the paper: 1.5e-5
   EXPECT_EQ(c.control.controller, ControllerKind::smc);
   const LocaliserConfig l = c.localiser_config(0.2, false);
   EXPECT_EQ(l.goal_spacing_m, 0.2);

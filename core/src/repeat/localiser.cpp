@@ -354,8 +354,12 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
       offsets_.push_back(arc_offset(window_[i], window_offset_[i]));
     }
     double drho = 0.0;
+    // Peak mode skips windows with turning nodes: their frames, taught while turning on the spot,
+    // look unlike any frame of the leg, and a best score there says nothing about progress.
+    bool window_turns = false;
+    for (std::uint32_t j : window_) window_turns = window_turns || nodes_[j].kind == NodeKind::turning;
     const bool along = config_.threshold_on == AlongPathThreshold::peak
-                           ? peak_offset(offsets_, matches, best, config_.rho_bar, u, drho)
+                           ? !window_turns && peak_offset(offsets_, matches, best, config_.rho_bar, u, drho)
                            : along_path_offset(offsets_, weights_, config_.rho_bar, u, drho);
     if (along) {
       last_.drho = drho;

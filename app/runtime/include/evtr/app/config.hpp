@@ -59,7 +59,7 @@ struct MatchSection {
 struct RepeatSection {
   int search_half_width = 4;                ///< s: nodes matched on either side of the goal
   double g_theta = 6e-3;                    ///< lateral gain per correction (paper: 1.5e-3; docs/results.md); applied per second as g * paper_rate_hz
-  double g_rho = 1.5e-5;                    ///< along-path gain per correction (paper)
+  double g_rho = 1e-2;                      ///< along-path gain per correction (paper: 1.5e-5; docs/results.md)
   double paper_rate_hz = 300.0;             ///< correction rate the paper's gains belong to
   double max_correction_dt_s = 0.1;         ///< longest time one correction integrates over
   double lookahead_fraction = 0.65;         ///< a goal is reached within this times Delta_d
@@ -68,8 +68,8 @@ struct RepeatSection {
   double camera_x_m = 0.2;                  ///< camera position on the base, forwards
   double camera_y_m = 0.0;                  ///< camera position on the base, to the left
   double min_score = 0.1;                   ///< no correction below this best normalised score
-  AlongPathThreshold threshold_on = AlongPathThreshold::score;  ///< score | raw: what rho_bar applies to
-  double rho_bar = 0.1;                     ///< along-path noise threshold (Eq. 8)
+  AlongPathThreshold threshold_on = AlongPathThreshold::peak;  ///< score | raw | relative | peak: what rho_bar applies to (docs/results.md)
+  double rho_bar = 0.02;                    ///< along-path threshold: Eq. 8's noise floor, or peak's margin over the window mean
   double global_min_score = 0.3;            ///< global localisation refuses below this best score
   int relocalise_half_width = 20;           ///< nodes searched either side when resuming from lost
   double lost_score = 0.08;                 ///< below this best score the robot may be lost ...
