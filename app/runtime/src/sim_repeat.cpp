@@ -483,10 +483,26 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
     has_pending = true;
   };
 
-  // Global localisation on one frame: every node, synchronously (the robot creeps meanwhile).
+  // Global localisation: every frame (at most one per `localise_step_m` of odometry) is matched
+  // against every node, synchronously, while the robot creeps forwards. Hypothesis j ("the first
+  // frame was taken at node j") collects the score of each later frame against node j + n, n the
+  // nodes crept since (odometry / Delta_d). The robot starts at the best hypothesis once it has
+  // crept localise_min_m, if its mean score reaches global_min_score and beats every hypothesis
+  // more than 3 nodes away by global_margin; otherwise it keeps looking until localise_max_m.
   std::vector<CandidateMatch> global_matches;
-  std::string localise_message;
+  std::vector<double> hyp_sum(m.map.nodes.size(), 0.0);
+  std::vector<CandidateMatch> hyp_matches(m.map.nodes.size());
+  int hyp_frames = 0;
+  Pose2 hyp_origin;
+  double hyp_last_s = -1.0;
+  std::string localise_message = "no frame yet";
+  const double spacing = m.map.parameters.delta_d_m;
   auto try_localise = [&](const std::uint8_t* event_data, const GrayFrame* gray, TimeUs t_f) {
+    const Pose2 pose = detail::interpolate(prev, cur, t_f);
+    if (hyp_frames == 0) hyp_origin = pose;
+    const double crept = (pose.t() - hyp_origin.t()).norm();
+    if (hyp_frames > 0 && crept - hyp_last_s < options.localise_step_m) return;
+    hyp_last_s = crept;
     const auto cands = loc.global_candidates();
     const std::vector<std::uint32_t> nodes(cands.begin(), cands.end());
     Result<double> took = event_data != nullptr
@@ -496,10 +512,46 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
       failure = took.error();
       return;
     }
-    auto at = loc.localise(nodes, global_matches, detail::interpolate(prev, cur, t_f), t_f);
+    const auto n_crept = static_cast<std::size_t>(std::llround(crept / spacing));
+    const std::size_t n = nodes.size();
+    for (std::size_t j = 0; j < n; ++j) hyp_sum[j] += j + n_crept < n ? global_matches[j + n_crept].score : 0.0;
+    ++hyp_frames;
+    std::size_t best = 0;
+    for (std::size_t j = 1; j < n; ++j)
+      if (hyp_sum[j] > hyp_sum[best]) best = j;
+    double second = -1e9;
+    std::size_t second_at = 0;
+    for (std::size_t j = 0; j < n; ++j)
+      if ((j + 3 < best || j > best + 3) && hyp_sum[j] > second) second = hyp_sum[j], second_at = j;
+    const double best_mean = hyp_sum[best] / hyp_frames;
+    const double margin = n > 7 ? best_mean - second / hyp_frames : best_mean;
+    const std::size_t now_node = std::min(n - 1, best + n_crept);
+    localise_message = fmt::format("best node {} (mean score {:.3f} over {} frames), runner-up node {} ({:.3f}): ", now_node,
+                                   best_mean, hyp_frames, std::min(n - 1, second_at + n_crept), best_mean - margin);
+    const bool enough = crept >= options.localise_min_m || !uses_events(method);
+    if (!enough) {
+      localise_message += "still creeping";
+      return;
+    }
+    if (best_mean < lc.global_min_score) {
+      localise_message += fmt::format("below global_min_score {:.2f}", lc.global_min_score);
+      return;
+    }
+    if (margin < options.global_margin) {
+      localise_message += fmt::format("not distinct (margin {:.3f} < {:.3f})", margin, options.global_margin);
+      return;
+    }
+    if (now_node + 1 >= n && !lc.circular) {
+      localise_message += "that is the end of the route: nothing to repeat";
+      return;
+    }
+    for (std::size_t i = 0; i < n; ++i) hyp_matches[i] = CandidateMatch{};
+    hyp_matches[now_node].score = 1.0;
+    auto at = loc.localise(nodes, hyp_matches, pose, t_f);
     if (at) {
       localised = true;
       res.start_node = static_cast<std::int64_t>(*at);
+      res.localisation = localise_message + "started";
       tracker.reset_to(-1);
     } else {
       localise_message = at.error().message;
@@ -563,9 +615,12 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
     // The command for the next period.
     if (!localised) {
       const double crept = (o.T_odom_base.t() - odom_start.t()).norm();
-      if (crept > options.localise_max_m) {
+      const bool give_up = uses_events(method) ? crept > options.localise_max_m : sim.now_us() > from_seconds(2.0);
+      if (give_up) {
         outcome.lost = true;
         res.detail = fmt::format("global localisation failed after creeping {:.2f} m: {}", crept, localise_message);
+        res.localisation_failed = true;
+        res.localisation = localise_message;
         break;
       }
       cmd = uses_events(method) ? VelocityCommand{options.localise_speed_mps, 0.0} : VelocityCommand{};
@@ -669,6 +724,7 @@ std::string result_json(const SimRepeatResult& r) {
   j["teach_speed_mps"] = r.teach_speed_mps;
   j["detail"] = r.detail;
   j["start_node"] = r.start_node;
+  j["localisation"] = r.localisation;
   j["teach_length_m"] = r.evaluation.teach_length_m;
   j["progress_m"] = r.evaluation.progress_m;
   j["travelled_m"] = r.evaluation.travelled_m;

@@ -878,6 +878,9 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
       opt.method = t.method;
       opt.seed = t.seed;
       opt.speed_mps = t.speed_mps;
+      // The paper's protocol: the robot is put down at the taught start, so the repeat starts at
+      // node 0 (global localisation is tested on its own: tests/app/closed_loop_test.cpp).
+      opt.global_localisation = false;
       auto result = sim_repeat(*map, spec.config, opt);
       if (!result) error = result.error();
       else if (auto ok = write_repeat_outputs(*result, dir); !ok) error = ok.error();

@@ -88,7 +88,10 @@ struct SimRepeatOptions {
   std::optional<Pose2> start;      ///< start pose in the world (default: the taught start)
   bool global_localisation = true; ///< localise against every node at the start (off: start at node 0)
   double localise_speed_mps = 0.15;   ///< creep speed while looking for the first event frames
-  double localise_max_m = 0.6;     ///< give up localising after creeping this far
+  double localise_min_m = 0.3;     ///< creep at least this far before deciding (event methods)
+  double localise_max_m = 2.0;     ///< give up localising after creeping this far
+  double localise_step_m = 0.02;   ///< match one frame per this much creeping
+  double global_margin = 0.02;     ///< the best hypothesis must beat every one more than 3 nodes away by this mean score
   bool keep_curves = false;        ///< keep the correlation curves of the last match (for snapshots)
   std::optional<double> odom_scale;  ///< overrides sim::RobotConfig::odom_scale (odometry scale error; default 1)
 };
@@ -136,6 +139,8 @@ struct SimRepeatResult {
   std::uint64_t seed = 0;                ///< repeat seed
   std::string detail;                    ///< one line on how it ended ("reached the end", "lost at 42.1 m", ...)
   std::int64_t start_node = -1;          ///< node the repeat started from
+  bool localisation_failed = false;      ///< global localisation refused to start
+  std::string localisation;              ///< how global localisation decided (empty when it was not used)
   double duration_s = 0.0;               ///< simulated time
   double wall_s = 0.0;                   ///< wall-clock time
   std::uint64_t frames = 0;              ///< frames made (event or conventional)
