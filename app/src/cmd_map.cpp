@@ -155,20 +155,9 @@ int run_build(const BuildOptions& opt, const GlobalOptions& global) {
   auto binning = Binning::make(src.geometry(), c.frames.binning);
   if (!binning) return report(binning.error());
 
-  MapParameters p;
-  p.sensor = src.geometry();
-  p.binning = c.frames.binning;
-  p.frame = binning->frame();
-  p.window = c.frames.window == app::WindowKind::count ? FrameWindow::count : FrameWindow::time;
-  p.n_events = c.frames.n_events;
-  p.stride_events = c.frames.stride_events;
-  p.time_window_us = c.frames.time_window_us;
-  p.time_stride_us = c.frames.time_stride_us;
-  p.values = c.frames.values;
-  p.compress = std::min(c.match.compress, p.frame.width);
-  p.fov_rad = c.match.fov_deg / kDegPerRad;
-  p.delta_d_m = opt.delta_d_m;
-  p.delta_alpha_rad = opt.delta_alpha_deg / kDegPerRad;
+  c.teach.delta_d_m = opt.delta_d_m;
+  c.teach.delta_alpha_deg = opt.delta_alpha_deg;
+  const MapParameters p = c.map_parameters(src.geometry(), binning->frame());
 
   MapWriterOptions wo;
   wo.overwrite = opt.force;

@@ -313,6 +313,25 @@ TeachConfig Config::teach_config() const noexcept {
   return {teach.delta_d_m, teach.delta_alpha_deg * std::numbers::pi / 180.0};
 }
 
+MapParameters Config::map_parameters(Geometry sensor, Geometry frame) const noexcept {
+  MapParameters p;
+  p.sensor = sensor;
+  p.binning = frames.binning;
+  p.frame = frame;
+  p.window = frames.window == WindowKind::count ? FrameWindow::count : FrameWindow::time;
+  p.n_events = frames.n_events;
+  p.stride_events = frames.stride_events;
+  p.time_window_us = frames.time_window_us;
+  p.time_stride_us = frames.time_stride_us;
+  p.values = frames.values;
+  p.compress = std::min(match.compress, frame.width);
+  p.fov_rad = match.fov_deg * std::numbers::pi / 180.0;
+  const TeachConfig t = teach_config();
+  p.delta_d_m = t.delta_d_m;
+  p.delta_alpha_rad = t.delta_alpha_rad;
+  return p;
+}
+
 LocaliserConfig Config::localiser_config(double goal_spacing_m, bool circular) const noexcept {
   LocaliserConfig l;
   l.search_half_width = repeat.search_half_width;

@@ -184,36 +184,39 @@ class MethodMatcher {
   // Matches one frame against `nodes`; returns the compute time in microseconds.
   Result<double> match_event(FrameView frame, std::span<const std::uint32_t> nodes, std::vector<CandidateMatch>& out) {
     const auto t0 = std::chrono::steady_clock::now();
-    out.clear();
-    std::vector<CandidateMatch> part;
-    for (std::size_t at = 0; at < nodes.size(); at += 64) {
-      const std::size_t k = std::min<std::size_t>(64, nodes.size() - at);
-      ptrs_.clear();
-      for (std::size_t i = 0; i < k; ++i) ptrs_.push_back(&teach_[nodes[at + i]]);
-      if (auto ok = event_->match(frame, ptrs_, part); !ok) return std::unexpected(ok.error());
-      out.insert(out.end(), part.begin(), part.end());
-    }
+    if (auto ok = in_chunks(nodes, teach_, ptrs_, out, [&](auto ptrs, auto& part) { return event_->match(frame, ptrs, part); }); !ok)
+      return std::unexpected(ok.error());
     return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   }
 
+  // The same for a conventional frame (preprocessing included in the time).
   Result<double> match_gray(const GrayFrame& frame, std::span<const std::uint32_t> nodes,
                             std::vector<CandidateMatch>& out) {
     const auto t0 = std::chrono::steady_clock::now();
     if (auto ok = pre_->process(frame, query_); !ok) return std::unexpected(ok.error());
-    out.clear();
-    std::vector<CandidateMatch> part;
-    for (std::size_t at = 0; at < nodes.size(); at += 64) {
-      const std::size_t k = std::min<std::size_t>(64, nodes.size() - at);
-      ncc_ptrs_.clear();
-      for (std::size_t i = 0; i < k; ++i) ncc_ptrs_.push_back(&ncc_teach_[nodes[at + i]]);
-      if (auto ok = ncc_->match(query_, ncc_ptrs_, part); !ok) return std::unexpected(ok.error());
-      out.insert(out.end(), part.begin(), part.end());
-    }
+    if (auto ok = in_chunks(nodes, ncc_teach_, ncc_ptrs_, out, [&](auto ptrs, auto& part) { return ncc_->match(query_, ptrs, part); }); !ok)
+      return std::unexpected(ok.error());
     return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   }
 
  private:
+  // Matches in batches of the matchers' 64-candidate limit (global localisation matches every node).
+  template <class Teach, class Fn>
+  Result<void> in_chunks(std::span<const std::uint32_t> nodes, const std::vector<Teach>& teach,
+                         std::vector<const Teach*>& ptrs, std::vector<CandidateMatch>& out, Fn&& match) {
+    out.clear();
+    for (std::size_t at = 0; at < nodes.size(); at += 64) {
+      const std::size_t k = std::min<std::size_t>(64, nodes.size() - at);
+      ptrs.clear();
+      for (std::size_t i = 0; i < k; ++i) ptrs.push_back(&teach[nodes[at + i]]);
+      if (auto ok = match(std::span<const Teach* const>(ptrs), part_); !ok) return ok;
+      out.insert(out.end(), part_.begin(), part_.end());
+    }
+    return {};
+  }
+
   RepeatMethod method_ = RepeatMethod::event;
+  std::vector<CandidateMatch> part_;
   std::optional<Matcher> event_;
   std::vector<PreparedTeach> teach_;
   std::vector<const PreparedTeach*> ptrs_;

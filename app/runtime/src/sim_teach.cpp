@@ -56,18 +56,10 @@ Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config,
   auto binning = Binning::make(sc.sensor, config.frames.binning);
   if (!binning) return std::unexpected(binning.error());
 
-  MapParameters p;
-  p.sensor = sc.sensor;
-  p.binning = config.frames.binning;
-  p.frame = binning->frame();
-  p.window = FrameWindow::count;
-  p.n_events = config.frames.n_events;
-  p.stride_events = config.frames.stride_events;
-  p.time_window_us = config.frames.time_window_us;
-  p.time_stride_us = config.frames.time_stride_us;
-  p.values = config.frames.values;
-  p.compress = std::min(config.match.compress, p.frame.width);
-  p.fov_rad = sc.camera.hfov_deg * std::numbers::pi / 180.0;
+  Config teach_config = config;
+  teach_config.frames.window = WindowKind::count;  // the map's own frames: the method's window
+  MapParameters p = teach_config.map_parameters(sc.sensor, binning->frame());
+  p.fov_rad = sc.camera.hfov_deg * std::numbers::pi / 180.0;  // the simulated lens
   p.delta_d_m = options.teach.delta_d_m;
   p.delta_alpha_rad = options.teach.delta_alpha_rad;
 

@@ -13,6 +13,7 @@
 #include "evtr/control/velocity_limits.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/frame.hpp"
+#include "evtr/map/map_store.hpp"
 #include "evtr/map/teach_recorder.hpp"
 #include "evtr/match/matcher.hpp"
 #include "evtr/repeat/localiser.hpp"
@@ -123,6 +124,9 @@ struct Config {
   SmcConfig smc_config() const noexcept;
   /// The core teach recorder parameters.
   TeachConfig teach_config() const noexcept;
+  /// map.yaml's parameters for a teach with these settings on a sensor binned to `frame`
+  /// (frames, matching and teach sections; the FOV is the match section's).
+  MapParameters map_parameters(Geometry sensor, Geometry frame) const noexcept;
   /// The core file-open options these settings imply.
   OpenOptions open_options() const noexcept;
 };
