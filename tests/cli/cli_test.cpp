@@ -176,7 +176,10 @@ TEST(Cli, MatchRecoversAShiftInJsonAndText) {
   const auto& c = j["candidates"][0];
   EXPECT_EQ(c["offset_px"], 3);
   EXPECT_EQ(c["curve"].size(), 41u);
-  EXPECT_NEAR(c["theta_rad"].get<double>(), 3.0 / 40.0 * 70.0 * M_PI / 180.0, 1e-9);
+  // Sub-pixel angles are the default (match.subpixel): theta follows the refined offset, which is
+  // within half a column of the integer one.
+  EXPECT_NEAR(c["theta_rad"].get<double>(), c["offset_subpx"].get<double>() / 40.0 * 70.0 * M_PI / 180.0, 1e-9);
+  EXPECT_NEAR(c["offset_subpx"].get<double>(), 3.0, 0.5);
   EXPECT_GT(c["score"].get<double>(), j["candidates"][1]["score"].get<double>()) << "the true teach frame scores higher";
   for (const char* key : {"file", "offset_px", "offset_subpx", "rho", "score", "theta_rad", "curve"}) EXPECT_TRUE(c.contains(key)) << key;
 
