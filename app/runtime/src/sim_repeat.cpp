@@ -353,6 +353,20 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   for (const MapNode& n : m.map.nodes) node_truth.push_back(track_at(m.truth, n.t_us));
   NodeTracker tracker(node_truth);
 
+  // Braking for stop goals: the arc length from each node to the next stop node (a turning node
+  // or the end), so the speed can be capped to what stops the base there. Without it a repeat
+  // faster than the teach overran the corners by the braking distance (v^2 / 2a: 0.33 m at
+  // 1 m/s) and hit the wall after the turn.
+  const std::size_t n_nodes = m.map.nodes.size();
+  std::vector<double> to_stop_m(n_nodes, 0.0);
+  for (std::size_t i = n_nodes - 1; i-- > 0;) {
+    const bool next_stops = m.map.nodes[i + 1].kind == NodeKind::turning || i + 1 == n_nodes - 1;
+    const double step = (m.map.nodes[i + 1].T_odom_base.t() - m.map.nodes[i].T_odom_base.t()).norm();
+    to_stop_m[i] = step + (next_stops ? 0.0 : to_stop_m[i + 1]);
+  }
+  const double brake_mps2 = 0.5 * config.control.limits.a_max_mps2;
+  constexpr double kArriveMps = 0.1;  // speed allowed at the stop goal itself (the controller ramps down from there)
+
   SimRepeatResult res;
   res.method = method_name(method);
   res.world = m.world.name;
@@ -631,6 +645,16 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
       const Goal& g = loc.goal();
       cmd = polar ? polar_ctl.update(o.T_odom_base, g.T_odom_goal, g.stop, dt_s)
                   : smc.update(o.T_odom_base, g.T_odom_goal, g.stop, o.v_mps, o.w_radps, dt_s);
+      const double d_stop = (g.T_odom_goal.t() - o.T_odom_base.t()).norm() + (g.stop ? 0.0 : to_stop_m[g.index]);
+      const double v_cap = std::sqrt(kArriveMps * kArriveMps + 2.0 * brake_mps2 * d_stop);
+      if (cmd.v_mps > v_cap) {
+        // Keep the turn rate in proportion (the path's curvature), and the controllers' memory of
+        // the command actually sent.
+        cmd.w_radps *= v_cap / cmd.v_mps;
+        cmd.v_mps = v_cap;
+        if (polar) polar_ctl.reset(cmd);
+        else smc.reset(cmd);
+      }
     }
     sim.command(cmd);
     prev = sim.odometry();
