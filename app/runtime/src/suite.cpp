@@ -602,7 +602,7 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
   // Velocity: success per world and speed, one bar per window kind; then per world every speed.
   BarPlot bars;
   bars.title = "velocity ablation: repeats that reached the end";
-  bars.x_label = "world and repeat speed (teach speed marked *)";
+  bars.x_label = "world and repeat speed in m/s (in-1: indoor-1, out-1: outdoor-1; teach speed marked *)";
   bars.y_label = "success [%]";
   bars.y_max = 100.0;
   bars.value_suffix = "%";
@@ -617,7 +617,11 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
       if (c.world == maps[mi].world && same_speed(c.teach_speed_mps, maps[mi].teach_speed_mps)) sc = &c;
     if (sc == nullptr) continue;
     for (double v : sc->repeat_speeds_mps) {
-      bars.groups.push_back(fmt::format("{} {} m/s{}", maps[mi].world, speed_text(v), same_speed(v, sc->teach_speed_mps) ? "*" : ""));
+      // Short labels (they must fit under a pair of bars): "in-1 0.66", "out-1 1.50*".
+      std::string world = maps[mi].world;
+      if (world.rfind("indoor-", 0) == 0) world = "in-" + world.substr(7);
+      if (world.rfind("outdoor-", 0) == 0) world = "out-" + world.substr(8);
+      bars.groups.push_back(fmt::format("{} {}{}", world, speed_text(v), same_speed(v, sc->teach_speed_mps) ? "*" : ""));
       for (std::size_t si = 0; si < spec.methods.size(); ++si) {
         int n = 0, ok = 0;
         for (std::size_t ri : maps[mi].repeats)
