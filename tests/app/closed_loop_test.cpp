@@ -6,6 +6,8 @@
 // latency, so the runs are deterministic.
 #include <gtest/gtest.h>
 
+#include "built_once.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -57,27 +59,26 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 class ClosedLoop : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    std::string tmpl = (fs::temp_directory_path() / "evtr-closed-loop-XXXXXX").string();
-    if (::mkdtemp(tmpl.data()) == nullptr) {
-      error_ = "mkdtemp failed";
-      return;
-    }
-    dir_ = tmpl;
-    auto world = sim::parse_world(kWorld, "corridor.yaml");
-    if (!world) {
-      error_ = world.error().message;
-      return;
-    }
-    SimTeachOptions opt;
-    opt.teach = config_.teach_config();
-    opt.sync = false;
-    auto taught = sim_teach(*world, config_, opt, dir_ / "map");
-    if (!taught) {
-      error_ = taught.error().message;
-      return;
-    }
-    std::printf("teach: %u nodes over %.2f m, %.1f s simulated, %.1f s wall\n", taught->nodes, taught->length_m,
-                taught->duration_s, taught->wall_s);
+    // Taught once per build (each test runs in its own process under ctest).
+    dir_ = test::built_once("closed-loop-corridor", "/proc/self/exe", [](const fs::path& dir) {
+      auto world = sim::parse_world(kWorld, "corridor.yaml");
+      if (!world) {
+        error_ = world.error().message;
+        return false;
+      }
+      SimTeachOptions opt;
+      opt.teach = config_.teach_config();
+      opt.sync = false;
+      auto taught = sim_teach(*world, config_, opt, dir / "map");
+      if (!taught) {
+        error_ = taught.error().message;
+        return false;
+      }
+      std::printf("teach: %u nodes over %.2f m, %.1f s simulated, %.1f s wall\n", taught->nodes, taught->length_m,
+                  taught->duration_s, taught->wall_s);
+      return true;
+    });
+    if (dir_.empty()) return;
     auto loaded = load_sim_map(dir_ / "map");
     if (!loaded) {
       error_ = loaded.error().message;
@@ -85,11 +86,7 @@ class ClosedLoop : public ::testing::Test {
     }
     map_ = std::make_unique<SimMap>(std::move(*loaded));
   }
-  static void TearDownTestSuite() {
-    map_.reset();
-    std::error_code ec;
-    if (!dir_.empty()) fs::remove_all(dir_, ec);
-  }
+  static void TearDownTestSuite() { map_.reset(); }
   void SetUp() override { ASSERT_TRUE(map_) << "teach failed: " << error_; }
 
   // A deterministic repeat (fixed 100 us match latency) with its figures printed.

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "evtr/events/file_writer.hpp"
+#include "built_once.hpp"
 #include "run_cli.hpp"
 
 namespace evtr::test {
@@ -27,17 +28,26 @@ class EvalCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = std::make_unique<TempDir>();
-    for (const auto& [name, seed] : {std::pair{"teach", 1}, std::pair{"repeat", 2}}) {
-      const auto r = run_cli("sim record --world " + q(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml") + " --max-seconds 6 --speed 1.0 --no-frames --seed " +
-                             std::to_string(seed) + " --out " + q(d() / name));
-      // Cut short, the route is not finished (exit 1), but the dataset up to there is complete.
-      ASSERT_TRUE(fs::exists(d() / name / "events.raw")) << r.out << r.err;
-      ASSERT_TRUE(fs::exists(d() / name / "groundtruth.csv")) << r.out << r.err;
-    }
-    const auto r = run_cli("map build --events " + q(d() / "teach/events.raw") + " --odom " +
-                           q(d() / "teach/odometry.csv") + " --groundtruth " + q(d() / "teach/groundtruth.csv") +
-                           " --out " + q(d() / "map"));
-    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    // Recorded and mapped once per build of evtr (each test runs in its own process under ctest);
+    // the suite's directory links to them.
+    const fs::path data = test::built_once("eval-smoke", EVTR_CLI, [](const fs::path& p) {
+      for (const auto& [name, seed] : {std::pair{"teach", 1}, std::pair{"repeat", 2}}) {
+        const auto r = run_cli("sim record --world " + q(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml") +
+                               " --max-seconds 6 --speed 1.0 --no-frames --seed " + std::to_string(seed) + " --out " +
+                               q(p / name));
+        // Cut short, the route is not finished (exit 1), but the dataset up to there is complete.
+        if (!fs::exists(p / name / "events.raw") || !fs::exists(p / name / "groundtruth.csv")) {
+          std::fprintf(stderr, "%s%s", r.out.c_str(), r.err.c_str());
+          return false;
+        }
+      }
+      const auto r = run_cli("map build --events " + q(p / "teach/events.raw") + " --odom " + q(p / "teach/odometry.csv") +
+                             " --groundtruth " + q(p / "teach/groundtruth.csv") + " --copy-inputs --out " + q(p / "map"));
+      if (r.exit_code != 0) std::fprintf(stderr, "%s%s", r.out.c_str(), r.err.c_str());
+      return r.exit_code == 0;
+    });
+    ASSERT_FALSE(data.empty()) << "could not record the smoke datasets";
+    for (const char* name : {"teach", "repeat", "map"}) fs::create_directory_symlink(data / name, d() / name);
     eval_ = std::make_unique<CliResult>(run_cli(args("out") + " --gt " + q(d() / "repeat/groundtruth.csv")));
   }
   static void TearDownTestSuite() {

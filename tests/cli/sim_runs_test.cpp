@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "built_once.hpp"
 #include "run_cli.hpp"
 
 namespace evtr::test {
@@ -39,7 +40,16 @@ class SimRunsCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = std::make_unique<TempDir>();
-    teach_ = std::make_unique<CliResult>(run_cli("sim teach --world smoke --out " + q(map())));
+    // Taught once per build of evtr (each test runs in its own process under ctest).
+    cache_ = test::built_once("sim-runs-smoke", EVTR_CLI, [](const fs::path& p) {
+      const CliResult r = run_cli("sim teach --world smoke --out " + q(p / "map"));
+      std::ofstream(p / "teach.out") << r.out;
+      std::ofstream(p / "teach.err") << r.err;
+      return r.exit_code == 0;
+    });
+    teach_ = std::make_unique<CliResult>();
+    teach_->exit_code = cache_.empty() ? 1 : 0;
+    if (!cache_.empty()) teach_->out = slurp(cache_ / "teach.out");
   }
   static void TearDownTestSuite() {
     teach_.reset();
@@ -48,7 +58,7 @@ class SimRunsCli : public ::testing::Test {
   void SetUp() override { ASSERT_EQ(teach_->exit_code, 0) << teach_->out << teach_->err; }
 
   static fs::path d() { return dir_->path(); }
-  static fs::path map() { return d() / "map"; }
+  static fs::path map() { return cache_ / "map"; }
 
   // The sim repeat command line of the smoke map with the odometry method into `out`.
   static std::string repeat_args(const fs::path& out, const std::string& more = "") {
@@ -65,6 +75,7 @@ class SimRunsCli : public ::testing::Test {
 
   static inline std::unique_ptr<TempDir> dir_;
   static inline std::unique_ptr<CliResult> teach_;
+  static inline fs::path cache_;
 };
 
 TEST_F(SimRunsCli, TeachWritesAMapAndPrintsItsNodes) {
