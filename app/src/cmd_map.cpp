@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "evtr/app/framing.hpp"
 #include "evtr/app/logs.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/window.hpp"
@@ -198,17 +199,7 @@ int run_build(const BuildOptions& opt, const GlobalOptions& global) {
     }
     return {};
   };
-  Result<void> ran;
-  if (p.window == FrameWindow::count) {
-    auto framer = CountWindowFramer::make(*binning, static_cast<std::size_t>(p.n_events),
-                                          static_cast<std::size_t>(p.stride_events));
-    if (!framer) return report(framer.error());
-    ran = run(*framer);
-  } else {
-    auto framer = TimeWindowFramer::make(*binning, p.time_window_us, p.time_stride_us);
-    if (!framer) return report(framer.error());
-    ran = run(*framer);
-  }
+  Result<void> ran = app::with_map_framer(p, *binning, run);
   progress.done();
   if (!ran) return report(ran.error());
   if (failure) return report(*failure);

@@ -475,28 +475,18 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   };
 
   // A new frame while repeating: match now when the matcher is free, else it waits (newest wins).
-  auto offer_event = [&](FrameView f, TimeUs t_f) {
+  // An event frame (event_data) or a conventional frame (gray) taken at t_f.
+  auto offer = [&](const std::uint8_t* event_data, const GrayFrame* gray, TimeUs t_f) {
     complete_until(t_f);
     if (loc.state() != LocaliserState::repeating) return;
     if (!flight.active) {
-      start_match(f.data, nullptr, t_f, t_f);
+      start_match(event_data, gray, t_f, t_f);
       return;
     }
     if (has_pending) ++res.skipped_frames;
-    std::copy_n(f.data, pending.data.size(), pending.data.begin());
+    if (event_data != nullptr) std::copy_n(event_data, pending.data.size(), pending.data.begin());
+    else pending_gray = *gray;
     pending_us = t_f;
-    has_pending = true;
-  };
-  auto offer_gray = [&](GrayFrame& g) {
-    complete_until(g.t_us);
-    if (loc.state() != LocaliserState::repeating) return;
-    if (!flight.active) {
-      start_match(nullptr, &g, g.t_us, g.t_us);
-      return;
-    }
-    if (has_pending) ++res.skipped_frames;
-    pending_gray = g;
-    pending_us = g.t_us;
     has_pending = true;
   };
 
@@ -684,7 +674,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
         if (!localised) {
           try_localise(f.data, nullptr, t_f);
         } else if (loc.state() == LocaliserState::repeating) {
-          offer_event(f, t_f);
+          offer(f.data, nullptr, t_f);
         }
       }
       events.clear();
@@ -694,7 +684,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
         GrayFrame& g = grays.front();
         ++res.frames;
         if (!localised) try_localise(nullptr, &g, g.t_us);
-        else if (loc.state() == LocaliserState::repeating) offer_gray(g);
+        else if (loc.state() == LocaliserState::repeating) offer(nullptr, &g, g.t_us);
         grays.pop_front();
       }
     }
