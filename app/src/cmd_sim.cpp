@@ -75,16 +75,21 @@ struct CameraOptions {
   int width = 320;
   double hfov_deg = 70.0;
   double height_m = 0.45;
+  double max_flow_px = sim::SimConfig{}.max_flow_px;
   void add(CLI::App* cmd) {
     cmd->add_option("--render-width", width, "Render columns (1280 / k; rows follow at 16:9)")->capture_default_str();
     cmd->add_option("--hfov", hfov_deg, "Horizontal field of view, degrees")->capture_default_str();
     cmd->add_option("--camera-height", height_m, "Camera height above the floor, metres")->capture_default_str();
+    cmd->add_option("--max-flow-px", max_flow_px, "Adaptive render step: image motion per render, render pixels (ESIM's lambda)")
+        ->capture_default_str()
+        ->check(CLI::Range(0.05, 8.0));
   }
   void apply(sim::SimConfig& c) const {
     c.camera.width = width;
     c.camera.height = width * 9 / 16;
     c.camera.hfov_deg = hfov_deg;
     c.camera.height_m = height_m;
+    c.max_flow_px = max_flow_px;
   }
 };
 

@@ -31,17 +31,22 @@ Result<EventCamera> EventCamera::make(Geometry sensor, int render_width, int ren
   cam.l_new_.assign(n, 0.0f);
   cam.lo_.assign(n, 0.0f);
   cam.hi_.assign(n, 0.0f);
-  cam.ref_.assign(ns, 0.0f);
-  cam.cp_.resize(ns);
-  cam.cm_.resize(ns);
-  cam.last_.assign(ns, std::numeric_limits<TimeUs>::min() / 2);
+  cam.state_ = PageBuffer<float>(3 * ns);
+  cam.last_ = PageBuffer<TimeUs>(ns);
+  cam.reset_last();
   Rng fpn(hash_mix(config.seed, 0xF1E1D));
-  for (std::size_t i = 0; i < ns; ++i) {
-    cam.cp_[i] = static_cast<float>(std::max(config.c_min, config.c_pos + config.c_sigma * fpn.normal()));
-    cam.cm_[i] = static_cast<float>(std::max(config.c_min, config.c_neg + config.c_sigma * fpn.normal()));
+  const std::size_t kk = cam.kk_;
+  for (std::size_t i = 0; i < ns; ++i) {  // the same draws, in the same order, as one C+ / C- pair per pixel
+    float* block = cam.state_.data() + (i / kk) * 3 * kk;
+    block[kk + i % kk] = static_cast<float>(std::max(config.c_min, config.c_pos + config.c_sigma * fpn.normal()));
+    block[2 * kk + i % kk] = static_cast<float>(std::max(config.c_min, config.c_neg + config.c_sigma * fpn.normal()));
   }
   cam.noise_rng_ = Rng(hash_mix(config.seed, 0x5407));
-  for (auto& pt : cam.parts_) pt.scratch.reserve(1 << 16);
+  for (auto& pt : cam.parts_) {
+    pt.scratch.reserve(1 << 16);
+    pt.due.reserve(static_cast<std::size_t>(render_width));
+    pt.due_l0.reserve(static_cast<std::size_t>(render_width));
+  }
   cam.counts_.reserve(1 << 16);
   return cam;
 }
@@ -52,25 +57,32 @@ std::size_t EventCamera::block_major(std::uint32_t x, std::uint32_t y) const noe
   return p * kk_ + static_cast<std::size_t>((y % k) * k + (x % k));
 }
 
+void EventCamera::reset_last() noexcept {
+  std::fill(last_.data(), last_.data() + last_.size(), std::numeric_limits<TimeUs>::min() / 2);  // never fired
+}
+
 void EventCamera::reset(std::span<const float> linear, TimeUs t_us) noexcept {
   const auto eps = static_cast<float>(config_.log_eps);
   for (std::size_t p = 0; p < l_prev_.size(); ++p) {
     const float l = fast_ln(eps + std::max(0.0f, linear[p]));
     l_prev_[p] = l;
+    float* ref = state_.data() + p * 3 * kk_;
+    const float* cp = ref + kk_;
+    const float* cm = ref + 2 * kk_;
     float lo = -1e30f, hi = 1e30f;
     for (std::size_t s = 0; s < kk_; ++s) {
-      const std::size_t i = p * kk_ + s;
-      ref_[i] = l;
-      lo = std::max(lo, l - cm_[i]);
-      hi = std::min(hi, l + cp_[i]);
+      ref[s] = l;
+      lo = std::max(lo, l - cm[s]);
+      hi = std::min(hi, l + cp[s]);
     }
     lo_[p] = lo;
     hi_[p] = hi;
   }
-  std::fill(last_.begin(), last_.end(), std::numeric_limits<TimeUs>::min() / 2);
+  reset_last();
   t_us_ = t_us;
-  next_shot_s_ = to_seconds(t_us) + (config_.shot_noise_hz > 0 ? noise_rng_.exponential() / (config_.shot_noise_hz * static_cast<double>(ref_.size())) : 1e30);
-  next_leak_s_ = to_seconds(t_us) + (config_.leak_hz > 0 ? noise_rng_.exponential() / (config_.leak_hz * static_cast<double>(ref_.size())) : 1e30);
+  const auto ns = static_cast<double>(last_.size());
+  next_shot_s_ = to_seconds(t_us) + (config_.shot_noise_hz > 0 ? noise_rng_.exponential() / (config_.shot_noise_hz * ns) : 1e30);
+  next_leak_s_ = to_seconds(t_us) + (config_.leak_hz > 0 ? noise_rng_.exponential() / (config_.leak_hz * ns) : 1e30);
 }
 
 bool EventCamera::emit(std::size_t i, TimeUs t, bool on, Part& pt) noexcept {
@@ -88,28 +100,32 @@ void EventCamera::process_block(std::size_t p, float l0, float l1, TimeUs t0, Ti
   const auto y0 = static_cast<std::uint32_t>(p / static_cast<std::size_t>(w_)) * k;
   const auto dtd = static_cast<double>(dt);
   float lo = -1e30f, hi = 1e30f;
+  float* __restrict refs = state_.data() + p * 3 * kk_;
+  const float* __restrict cps = refs + kk_;
+  const float* __restrict cms = refs + 2 * kk_;
   std::size_t i = p * kk_;
+  std::size_t s = 0;
   for (std::uint32_t sy = 0; sy < k; ++sy)
-    for (std::uint32_t sx = 0; sx < k; ++sx, ++i) {
-      float ref = ref_[i];
+    for (std::uint32_t sx = 0; sx < k; ++sx, ++i, ++s) {
+      float ref = refs[s];
       if (dl > 0.0f) {
-        const float c = cp_[i];
+        const float c = cps[s];
         while (l1 >= ref + c) {
           ref += c;
           const double off = std::clamp(static_cast<double>(ref - l0) * inv, 1.0, dtd);
           if (emit_at(i, x0 + sx, y0 + sy, t0 + static_cast<TimeUs>(off + 0.5), true, pt)) ++pt.signal;
         }
       } else if (dl < 0.0f) {
-        const float c = cm_[i];
+        const float c = cms[s];
         while (l1 <= ref - c) {
           ref -= c;
           const double off = std::clamp(static_cast<double>(ref - l0) * inv, 1.0, dtd);
           if (emit_at(i, x0 + sx, y0 + sy, t0 + static_cast<TimeUs>(off + 0.5), false, pt)) ++pt.signal;
         }
       }
-      ref_[i] = ref;
-      lo = std::max(lo, ref - cm_[i]);
-      hi = std::min(hi, ref + cp_[i]);
+      refs[s] = ref;
+      lo = std::max(lo, ref - cms[s]);
+      hi = std::min(hi, ref + cps[s]);
     }
   lo_[p] = lo;
   hi_[p] = hi;
@@ -117,7 +133,7 @@ void EventCamera::process_block(std::size_t p, float l0, float l1, TimeUs t0, Ti
 
 void EventCamera::add_noise(TimeUs t0, TimeUs t1, Part& pt) noexcept {
   const double end_s = to_seconds(t1);
-  const auto ns = static_cast<std::uint32_t>(ref_.size());
+  const auto ns = static_cast<std::uint32_t>(last_.size());
   const auto sw = static_cast<std::uint32_t>(sensor_.width);
   auto draw = [&](double& next_s, double rate_per_pixel, bool leak) {
     if (rate_per_pixel <= 0) return;
@@ -148,11 +164,26 @@ void EventCamera::detect(std::span<const float> linear, TimeUs t_us, int c0, int
     const float* __restrict lin = linear.data() + row + static_cast<std::size_t>(c0);
     float* __restrict lrow = ln + row;
     for (std::size_t i = 0; i < n; ++i) lrow[i] = fast_ln(eps + std::max(0.0f, lin[i]));
+    // Find the blocks to visit and prefetch their state (scattered over tens of MB: the misses
+    // were most of the model's cost), then visit them in pixel order.
+    pt.due.clear();
+    pt.due_l0.clear();
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t p = row + static_cast<std::size_t>(c0) + i;
       const float l1 = lrow[i];
-      if (l1 > hi_[p] || l1 < lo_[p]) process_block(p, l_prev_[p], l1, t0, dt, pt);
+      if (l1 > hi_[p] || l1 < lo_[p]) {
+        pt.due.push_back(static_cast<std::uint32_t>(p));
+        pt.due_l0.push_back(l_prev_[p]);
+        const char* st = reinterpret_cast<const char*>(state_.data() + p * 3 * kk_);
+        for (std::size_t b = 0; b < 3 * kk_ * sizeof(float); b += 64) __builtin_prefetch(st + b, 1);
+        const char* la = reinterpret_cast<const char*>(last_.data() + p * kk_);
+        for (std::size_t b = 0; b < kk_ * sizeof(TimeUs); b += 64) __builtin_prefetch(la + b, 1);
+      }
       l_prev_[p] = l1;
+    }
+    for (std::size_t j = 0; j < pt.due.size(); ++j) {
+      const std::size_t p = pt.due[j];
+      process_block(p, pt.due_l0[j], l_new_[p], t0, dt, pt);
     }
   }
 }

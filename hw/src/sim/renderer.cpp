@@ -251,4 +251,22 @@ double Renderer::max_flow_px_per_s(double v_fwd_mps, double v_left_mps, double w
   return best;
 }
 
+double Renderer::distractor_flow_px_per_s(const Pose2& T_world_camera) const noexcept {
+  const auto dyn = scene_->distractors();
+  const auto& spec = scene_->world().distractors;
+  const Eigen::Vector2d cam = T_world_camera.t();
+  const Eigen::Vector2d fwd(std::cos(T_world_camera.yaw_rad), std::sin(T_world_camera.yaw_rad));
+  // A point at depth Z moving at s m/s moves at most s (f + |x|) / Z pixels per second (x the
+  // image column offset); the body's nearest depth is at least (range - radius) cos(hfov / 2).
+  const double cos_half = std::cos(0.5 * config_.hfov_deg * kDegToRad);
+  double best = 0.0;
+  for (std::size_t i = 0; i < dyn.size() && i < spec.size(); ++i) {
+    const Eigen::Vector2d rel = dyn[i].a - cam;
+    if (rel.dot(fwd) < -dyn[i].radius_m) continue;  // wholly behind the camera
+    const double z = std::max(0.05, (rel.norm() - dyn[i].radius_m) * cos_half);
+    best = std::max(best, spec[i].speed_mps * (f_ + cx_) / z);
+  }
+  return best;
+}
+
 }  // namespace evtr::sim

@@ -21,7 +21,6 @@ Simulator::Simulator(std::unique_ptr<Scene> scene, Renderer renderer, const SimC
       robot_(config.robot, scene_->world().surfaces, config.seed),
       gray_rng_(hash_mix(config.seed, 0x6AA7)) {
   robot_.reset(start, 0);
-  for (const auto& d : scene_->world().distractors) distractor_speed_ = std::max(distractor_speed_, d.speed_mps);
 }
 
 Result<std::unique_ptr<Simulator>> Simulator::make(const World& world, const SimConfig& config, const Pose2& start) {
@@ -94,10 +93,12 @@ void Simulator::step_until(TimeUs limit_us) {
   TimeUs dt = config_.physics_step_us;
   if (event_cam_) {
     // Adaptive step (ESIM): keep the image motion per render under max_flow_px render pixels,
-    // using the current speeds (commanded ones too, so an acceleration does not overshoot).
+    // using the current speeds (commanded ones too, so an acceleration does not overshoot) and
+    // the distractors' walking where they are (bounding it by the nearest depth in view made
+    // outdoor runs render twice as often as their scene needs).
     const double v = std::max(std::fabs(robot_.true_v_mps()), std::fabs(robot_.command().v_mps));
     const double w = std::max(std::fabs(robot_.true_w_radps()), std::fabs(robot_.command().w_radps));
-    flow_px_s_ = renderer_.max_flow_px_per_s(v, distractor_speed_, w);
+    flow_px_s_ = renderer_.max_flow_px_per_s(v, 0.0, w) + renderer_.distractor_flow_px_per_s(camera_pose());
     const double dt_s = flow_px_s_ > 0 ? config_.max_flow_px / flow_px_s_ : 1.0;
     dt = std::clamp(static_cast<TimeUs>(dt_s * 1e6), config_.min_step_us, config_.max_step_us);
   }

@@ -17,6 +17,7 @@
 #include "evtr/common/result.hpp"
 #include "evtr/common/time.hpp"
 #include "evtr/events/event.hpp"
+#include "evtr/hw/sim/page_buffer.hpp"
 #include "evtr/hw/sim/rng.hpp"
 
 namespace evtr::sim {
@@ -102,9 +103,12 @@ class EventCamera {
   // Per-thread output of a step (parts 0 and 1: columns; part 2: noise).
   struct Part {
     std::vector<Event> scratch;
+    std::vector<std::uint32_t> due;  // render pixels of the current row that must be visited
+    std::vector<float> due_l0;       // and their previous log intensity
     std::uint64_t signal = 0, noise = 0, dropped = 0;
   };
   void process_block(std::size_t p, float l0, float l1, TimeUs t0, TimeUs dt, Part& pt) noexcept;
+  void reset_last() noexcept;
   bool emit(std::size_t sensor_index_block_major, TimeUs t, bool on, Part& pt) noexcept;
   bool emit_at(std::size_t i, std::uint32_t x, std::uint32_t y, TimeUs t, bool on, Part& pt) noexcept {
     if (t - last_[i] < config_.refractory_us) {
@@ -124,8 +128,11 @@ class EventCamera {
   std::size_t kk_ = 1;
   TimeUs t_us_ = 0;
   std::vector<float> l_prev_, l_new_, lo_, hi_;   // per render pixel
-  std::vector<float> ref_, cp_, cm_;              // per sensor pixel, block-major
-  std::vector<TimeUs> last_;                      // per sensor pixel, last emitted event
+  // Per sensor pixel, block-major, so one visit of render pixel p reads five adjacent cache
+  // lines (k = 4): state_[p * 3kk ...] holds the block's reference levels, then its C+, then its
+  // C-; last_[p * kk ...] each pixel's last event time.
+  PageBuffer<float> state_;
+  PageBuffer<TimeUs> last_;
   Part parts_[3];                                 // this step's events, unsorted
   std::vector<Event> sorted_;                     // this step's events, sorted (grows only)
   std::vector<std::uint32_t> counts_;             // counting sort buckets

@@ -50,6 +50,11 @@ class Renderer {
   /// v_fwd / v_left m/s and turning at w rad/s, using the depths of the last render.
   double max_flow_px_per_s(double v_fwd_mps, double v_left_mps, double w_radps) const noexcept;
 
+  /// Upper bound of the image motion (render pixels per second) that the distractors' own
+  /// walking adds, from where each one is: a pedestrian 10 m away moves a tenth as many pixels
+  /// as one 1 m away, and one behind the camera none.
+  double distractor_flow_px_per_s(const Pose2& T_world_camera) const noexcept;
+
   /// Nearest depth per column in the last render (walls, props, and the floor at the bottom row).
   std::span<const float> column_min_depth() const noexcept { return min_depth_; }
   /// The configuration.

@@ -31,7 +31,7 @@ struct SimConfig {
   PinholeConfig camera{};                 ///< render size, FOV, mounting
   bool events = true;                     ///< simulate the event camera
   std::optional<EventCameraConfig> event_camera;  ///< default: the world's day / night preset
-  double max_flow_px = 0.5;               ///< adaptive step: image motion per render, render pixels
+  double max_flow_px = 1.0;               ///< adaptive step: image motion per render, render pixels (docs/worlds.md)
   TimeUs min_step_us = 100;               ///< shortest render step
   TimeUs max_step_us = 33'333;            ///< longest render step (at least 30 Hz, as ESIM)
   bool gray = true;                       ///< simulate the conventional camera
@@ -133,7 +133,6 @@ class Simulator {
   std::uint64_t gray_index_ = 0;
   TimeUs next_gray_us_ = 0;
   double flow_px_s_ = 0.0;
-  double distractor_speed_ = 0.0;
   bool collided_ = false;
   TimeUs collision_us_ = -1;
   SimStats stats_;
