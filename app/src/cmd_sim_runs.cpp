@@ -67,6 +67,7 @@ struct RepeatCli {
   double fixed_latency_us = 0.0;
   double max_seconds = 0.0;
   double odom_scale = 0.0;
+  double off_route_m = app::SimRepeatOptions{}.off_route_m;
   bool no_global = false;
   bool no_plots = false;
   bool force = false;
@@ -78,6 +79,7 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   auto method = app::parse_method(o.method);
   if (!method) return report(method.error());
   if (o.fixed_latency_us < 0) return report({ErrorCode::invalid_argument, "--fixed-latency-us: must be >= 0"});
+  if (!(o.off_route_m >= 0)) return report({ErrorCode::invalid_argument, "--off-route-m: must be >= 0 (0 disables the bound)"});
   app::SimRepeatOptions opt;
   opt.method = *method;
   opt.seed = o.seed;
@@ -86,6 +88,7 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   opt.global_localisation = !o.no_global;
   if (o.fixed_latency_us > 0) opt.latency = {false, o.fixed_latency_us};
   if (o.odom_scale > 0) opt.odom_scale = o.odom_scale;
+  opt.off_route_m = o.off_route_m;
   if (!o.start.empty()) {
     auto p = parse_pose(o.start);
     if (!p) return report({ErrorCode::invalid_argument, "--start" + p.error().message.substr(6)});
@@ -136,6 +139,9 @@ void register_sim_runs(CLI::App& sim, Registry& registry) {
   repeat->add_option("--start", ro->start, "Start pose X,Y,YAW_DEG in the world (default: the taught start)");
   repeat->add_option("--odom-scale", ro->odom_scale, "Odometry scale error of the repeat's base (1.1: reports 10 % too far)")
       ->check(CLI::Range(0.5, 2.0));
+  repeat->add_option("--off-route-m", ro->off_route_m,
+                     "Fail (off_route) once the robot is this far from the taught path, metres (0: never)")
+      ->capture_default_str();
   repeat->add_flag("--no-global", ro->no_global, "Start at node 0 without global localisation");
   repeat->add_option("--max-seconds", ro->max_seconds, "Time budget in simulated seconds (0: automatic)")->capture_default_str();
   repeat->add_flag("--no-plots", ro->no_plots, "Do not draw the plots");

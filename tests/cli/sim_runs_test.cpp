@@ -155,6 +155,20 @@ TEST_F(SimRunsCli, RepeatReplacesAnExistingRunWithForce) {
   EXPECT_FALSE(fs::exists(out / "trajectory.png"));
 }
 
+TEST_F(SimRunsCli, RepeatFailsOffRouteWhenTheRobotLeavesThePath) {
+  // Odometry alone drifts off the taught path: with a 5 cm bound the run stops as off_route long
+  // before it would hit a wall, and says how far off it was.
+  const fs::path out = d() / "run-off-route";
+  const auto r = run_cli(repeat_args(out, "--no-plots --fixed-latency-us 100 --off-route-m 0.05"));
+  ASSERT_EQ(r.exit_code, 3) << r.out << r.err;
+  EXPECT_NE(r.out.find("left the taught path"), std::string::npos) << r.out;
+  const json j = json::parse(slurp(out / "result.json"));
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_EQ(j["failure_reason"], "off_route");
+  EXPECT_GT(j["xte_max_m"].get<double>(), 0.05);
+  EXPECT_LT(j["xte_max_m"].get<double>(), 0.10);  // stopped as soon as it crossed the bound
+}
+
 TEST_F(SimRunsCli, RepeatErrors) {
   {
     SCOPED_TRACE("unknown method");
@@ -183,7 +197,11 @@ TEST_F(SimRunsCli, RepeatErrors) {
     SCOPED_TRACE(std::string("bad --start '") + bad + "'");
     expect_error(run_cli(repeat_args(d() / "e5", std::string("--start '") + bad + "'")), "--start");
   }
-  for (const char* never : {"e1", "e2", "e3", "e5"}) EXPECT_FALSE(fs::exists(d() / never)) << never;
+  {
+    SCOPED_TRACE("negative --off-route-m");
+    expect_error(run_cli(repeat_args(d() / "e6", "--off-route-m -1")), "--off-route-m");
+  }
+  for (const char* never : {"e1", "e2", "e3", "e5", "e6"}) EXPECT_FALSE(fs::exists(d() / never)) << never;
 }
 
 }  // namespace

@@ -26,6 +26,10 @@ TEST(Verdict, SuccessNeedsTheEndAndNoFailure) {
   // Several failures: the most serious.
   EXPECT_EQ(judge({.collided = true, .lost = true, .timed_out = true}).failure_reason, "collision");
   EXPECT_EQ(judge({.lost = true, .timed_out = true, .aborted = true}).failure_reason, "lost");
+  EXPECT_EQ(judge({.reached_end = true, .off_route = true}).failure_reason, "off_route");
+  EXPECT_FALSE(judge({.reached_end = true, .off_route = true}).success);
+  EXPECT_EQ(judge({.lost = true, .off_route = true}).failure_reason, "lost");
+  EXPECT_EQ(judge({.off_route = true, .timed_out = true}).failure_reason, "off_route");
   EXPECT_FALSE(judge({.reached_end = true, .lost = true}).success);
 }
 

@@ -25,6 +25,8 @@
 #include "evtr/frames/png.hpp"
 #include "evtr/frames/window.hpp"
 #include "evtr/match/matcher.hpp"
+#include "evtr/metrics/nearest.hpp"
+#include "evtr/metrics/xte.hpp"
 #include "run_io.hpp"
 
 namespace evtr::app {
@@ -339,6 +341,13 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
     timed.emplace(std::move(*f));
   }
 
+  if (!(options.off_route_m >= 0.0)) return fail(ErrorCode::invalid_argument, "--off-route-m: must be >= 0 (0 disables the bound)");
+  // The taught path (ground truth), for the off-route bound: a robot that wanders this far from
+  // it, even in the open and even if it later comes back, would have needed an operator.
+  const auto teach_points = positions(m.truth);
+  auto teach_index = NearestPointIndex::make(teach_points);
+  if (!teach_index) return std::unexpected(teach_index.error());
+
   const bool polar = method == RepeatMethod::dallosto;
   PolarConfig pc = config.polar_config();
   pc.speed_mps = speed;
@@ -601,6 +610,15 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
       outcome.collided = true;
       res.detail = fmt::format("collision at t = {:.1f} s", to_seconds(sim.collision_us()));
       break;
+    }
+    if (localised && loc.state() == LocaliserState::repeating && options.off_route_m > 0.0) {
+      const double off = teach_index->nearest(row.truth.t()).distance_m;
+      if (off > options.off_route_m) {
+        outcome.off_route = true;
+        res.detail = fmt::format("left the taught path at t = {:.1f} s: {:.2f} m from it (bound {:.2f} m)", to_seconds(sim.now_us()), off,
+                                 options.off_route_m);
+        break;
+      }
     }
     if (localised && loc.state() == LocaliserState::finished) {
       outcome.reached_end = true;

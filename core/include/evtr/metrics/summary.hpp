@@ -24,6 +24,7 @@ struct RunOutcome {
   bool reached_end = false;  ///< the mission reached the last goal of the route
   bool collided = false;     ///< the robot hit something (simulator contact, bumper, operator's e-stop for a collision)
   bool lost = false;         ///< lost detection stopped the repeat
+  bool off_route = false;    ///< the robot left the taught path by more than the run's bound (it would need an operator)
   bool timed_out = false;    ///< the run exceeded its time budget
   bool aborted = false;      ///< the operator aborted the repeat
 };
@@ -31,11 +32,11 @@ struct RunOutcome {
 /// Whether a run succeeded and, if not, why.
 struct Verdict {
   bool success = false;                        ///< reached the end, no collision, not lost, no timeout
-  std::optional<std::string> failure_reason;   ///< "collision", "lost", "timeout", "aborted" or "incomplete"
+  std::optional<std::string> failure_reason;   ///< "collision", "lost", "off_route", "timeout", "aborted" or "incomplete"
 };
 
 /// Applies the success criteria. A run with several failures reports the first of collision,
-/// lost, timeout, aborted, incomplete (did not reach the end): the most serious one.
+/// lost, off_route, timeout, aborted, incomplete (did not reach the end): the most serious one.
 Verdict judge(const RunOutcome& outcome);
 
 /// Nearest-rank percentile: the smallest value with at least p percent of the values at or below

@@ -94,6 +94,7 @@ struct SimRepeatOptions {
   double global_margin = 0.02;     ///< the best hypothesis must beat every one more than 3 nodes away by this mean score
   bool keep_curves = false;        ///< keep the correlation curves of the last match (for snapshots)
   std::optional<double> odom_scale;  ///< overrides sim::RobotConfig::odom_scale (odometry scale error; default 1)
+  double off_route_m = 1.0;        ///< fail ("off_route") once the robot is this far from the taught path (0: never)
 };
 
 /// One row of trajectory.csv.
