@@ -172,6 +172,43 @@ TEST(Localiser, OneCorrectionByHand) {
   EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, a, 1e-12);
 }
 
+TEST(Localiser, NoAlongPathCorrectionWhileTheGoalIsOffToTheSide) {
+  // The scores of OneCorrectionByHand (drho = 1/12 there); goal 6 at (1.2, 0).
+  {  // the goal 8 degrees off the heading: Eq. 9 applies
+    Localiser l = make(straight(20));
+    start_at(l, 5, {1.0, 0.0, 0.0});
+    l.update({1.05, 0.02, 0.0}, 50'000, matches_for(l, 0.05, {{5, cm(0.5, 0.1)}, {6, cm(0.3, 0.3)}}));
+    ASSERT_TRUE(l.last_correction().applied);
+    EXPECT_NE(l.last_correction().shift_m, 0.0);
+  }
+  {  // the goal 45 degrees to the right: the lateral correction applies, Eq. 9 does not
+    Localiser l = make(straight(20));
+    start_at(l, 5, {1.0, 0.0, 0.0});
+    l.update({1.05, 0.15, 0.0}, 50'000, matches_for(l, 0.05, {{5, cm(0.5, 0.1)}, {6, cm(0.3, 0.3)}}));
+    const Correction& c = l.last_correction();
+    ASSERT_TRUE(c.applied);
+    EXPECT_NE(c.rotation_rad, 0.0);
+    EXPECT_EQ(c.shift_m, 0.0);
+    EXPECT_EQ(c.drho, 0.0);
+  }
+}
+
+TEST(Localiser, NoAlongPathCorrectionTowardsTheEndOfTheRoute) {
+  // Goal 9 is the last node of an open route: a stop goal. Matches that put the robot behind
+  // (node 7 best) would push the goal on; it stays where it is, the lateral correction applies.
+  Localiser l = make(straight(10));
+  start_at(l, 8, {1.6, 0.0, 0.0});
+  ASSERT_EQ(l.goal().index, 9u);
+  ASSERT_TRUE(l.goal().stop);
+  const double x_before = l.goal().T_odom_goal.x_m;
+  l.update({1.65, 0.0, 0.0}, 50'000, matches_for(l, 0.05, {{7, cm(0.6, 0.1)}, {8, cm(0.3, 0.1)}, {9, cm(0.2, 0.1)}}));
+  const Correction& c = l.last_correction();
+  ASSERT_TRUE(c.applied);
+  EXPECT_NE(c.rotation_rad, 0.0);
+  EXPECT_EQ(c.shift_m, 0.0);
+  EXPECT_NEAR(std::hypot(l.goal().T_odom_goal.x_m - 1.65, l.goal().T_odom_goal.y_m), x_before - 1.65, 1e-12);
+}
+
 TEST(Localiser, RawRhoThreshold) {
   LocaliserConfig cfg = test_config();
   cfg.threshold_on = AlongPathThreshold::raw;

@@ -358,9 +358,22 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
     // look unlike any frame of the leg, and a best score there says nothing about progress.
     bool window_turns = false;
     for (std::uint32_t j : window_) window_turns = window_turns || nodes_[j].kind == NodeKind::turning;
-    const bool along = config_.threshold_on == AlongPathThreshold::peak
-                           ? !window_turns && peak_offset(offsets_, matches, best, config_.rho_bar, u, drho)
-                           : along_path_offset(offsets_, weights_, config_.rho_bar, u, drho);
+    // Eq. 9 scales the robot->goal vector, which moves the goal along the path only while the
+    // goal is ahead of the robot. With the goal well off to the side (after an in-place turn and
+    // a strong lateral correction) it pushes the goal sideways, away from the robot, until the
+    // controller cannot reach it: on outdoor-3 the robot stopped 0.4 m beside its goal and never
+    // moved again. So it is skipped while the goal bears more than kAlongMaxBearingRad.
+    const Eigen::Vector2d to_goal = goal_.T_odom_goal.t() - T_odom_base.t();
+    const double cb = std::cos(T_odom_base.yaw_rad), sb = std::sin(T_odom_base.yaw_rad);
+    const double bearing = std::atan2(-sb * to_goal.x() + cb * to_goal.y(), cb * to_goal.x() + sb * to_goal.y());
+    // Nor towards a stop goal (the end of an open route; turning goals take no correction at
+    // all): the robot brakes for it, frames taken while braking can look like earlier nodes
+    // (time windows hold fewer events), and pushing the goal on made it run away from the robot,
+    // which then drove past the end of the route (time windows on outdoor-1 and outdoor-2).
+    const bool ahead = std::abs(bearing) <= kAlongMaxBearingRad && !goal_.stop;
+    const bool along = ahead && (config_.threshold_on == AlongPathThreshold::peak
+                                     ? !window_turns && peak_offset(offsets_, matches, best, config_.rho_bar, u, drho)
+                                     : along_path_offset(offsets_, weights_, config_.rho_bar, u, drho));
     if (along) {
       last_.drho = drho;
       last_.shift_m = -config_.g_rho * config_.paper_rate_hz * drho * config_.goal_spacing_m * dt_s;

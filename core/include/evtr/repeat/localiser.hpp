@@ -126,6 +126,9 @@ class Localiser {
   static double progress(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) noexcept;
   /// Eq. 7: the goal rotated about the robot (both position and heading) by angle_rad.
   static Pose2 rotate_about(const Pose2& T_odom_base, const Pose2& T_odom_goal, double angle_rad) noexcept;
+  /// Eq. 9 is applied only while the goal bears at most this much from the robot's heading (30
+  /// degrees): beyond, scaling the robot -> goal vector moves the goal sideways, not along the path.
+  static constexpr double kAlongMaxBearingRad = 0.5235987755982988;
   /// Eq. 9: the goal moved along the robot -> goal direction so that the distance changes by
   /// shift_m (never past the robot). Heading unchanged.
   static Pose2 scale_towards(const Pose2& T_odom_base, const Pose2& T_odom_goal, double shift_m) noexcept;
