@@ -76,13 +76,14 @@ struct CameraOptions {
   double hfov_deg = 70.0;
   double height_m = 0.45;
   double max_flow_px = sim::SimConfig{}.max_flow_px;
-  void add(CLI::App* cmd) {
+  void add(CLI::App* cmd, bool flow_option = true) {
     cmd->add_option("--render-width", width, "Render columns (1280 / k; rows follow at 16:9)")->capture_default_str();
     cmd->add_option("--hfov", hfov_deg, "Horizontal field of view, degrees")->capture_default_str();
     cmd->add_option("--camera-height", height_m, "Camera height above the floor, metres")->capture_default_str();
-    cmd->add_option("--max-flow-px", max_flow_px, "Adaptive render step: image motion per render, render pixels (ESIM's lambda)")
-        ->capture_default_str()
-        ->check(CLI::Range(0.05, 8.0));
+    if (flow_option)
+      cmd->add_option("--max-flow-px", max_flow_px, "Adaptive render step: image motion per render, render pixels (ESIM's lambda)")
+          ->capture_default_str()
+          ->check(CLI::Range(0.05, 8.0));
   }
   void apply(sim::SimConfig& c) const {
     c.camera.width = width;
@@ -210,15 +211,17 @@ double cpu_seconds() {
 struct BenchSimOptions {
   std::vector<std::string> worlds{"smoke", "indoor-1"};
   std::vector<int> threads{1, 2};
+  std::vector<double> flows{sim::SimConfig{}.max_flow_px};
   double seconds = 60.0;
   std::uint64_t seed = 1;
   CameraOptions camera;
 };
 
 int run_bench_sim(const BenchSimOptions& o) {
-  std::printf("%-10s %7s %7s %7s %8s %8s %7s %9s %9s %8s %7s %9s\n", "world", "threads", "sim s", "wall s", "speed",
-              "cpu s", "sim/cpu", "Mev/s", "render Hz", "frames/s", "gray/s", "window ms");
+  std::printf("%-10s %7s %7s %7s %7s %8s %8s %7s %9s %9s %8s %7s %9s\n", "world", "threads", "flow px", "sim s", "wall s",
+              "speed", "cpu s", "sim/cpu", "Mev/s", "render Hz", "frames/s", "gray/s", "window ms");
   for (const auto& name : o.worlds)
+  for (const double flow : o.flows)
   for (const int threads : o.threads) {
     auto world = load_named_world(name);
     if (!world) return report(world.error());
@@ -228,6 +231,7 @@ int run_bench_sim(const BenchSimOptions& o) {
     cfg.seed = o.seed;
     cfg.threads = threads;
     o.camera.apply(cfg);
+    cfg.max_flow_px = flow;
     const auto wall0 = std::chrono::steady_clock::now();
     const double cpu0 = cpu_seconds();
     auto made = sim::Simulator::make(*world, cfg, route.start);
@@ -258,8 +262,8 @@ int run_bench_sim(const BenchSimOptions& o) {
     const double cpu = cpu_seconds() - cpu0;
     const double sim_s = to_seconds(s.now_us());
     const double mevs = 1e-6 * static_cast<double>(events) / sim_s;
-    std::printf("%-10s %7d %7.1f %7.2f %7.2fx %8.2f %6.2fx %9.2f %9.0f %8.0f %7.1f %9.1f\n", world->name.c_str(), threads,
-                sim_s, wall, sim_s / wall, cpu, sim_s / cpu, mevs, static_cast<double>(s.stats().renders) / sim_s,
+    std::printf("%-10s %7d %7.2f %7.1f %7.2f %7.2fx %8.2f %6.2fx %9.2f %9.0f %8.0f %7.1f %9.1f\n", world->name.c_str(), threads,
+                flow, sim_s, wall, sim_s / wall, cpu, sim_s / cpu, mevs, static_cast<double>(s.stats().renders) / sim_s,
                 static_cast<double>(frames) / sim_s, static_cast<double>(gray) / sim_s,
                 mevs > 0 ? 100'000.0 / (mevs * 1e6) * 1e3 : 0.0);
     std::fflush(stdout);
@@ -309,7 +313,9 @@ void register_bench_sim(CLI::App& bench, Registry& registry) {
   cmd->add_option("--seconds", bo->seconds, "Simulated seconds per world at most")->capture_default_str();
   cmd->add_option("--threads", bo->threads, "Thread counts to compare (1 and/or 2; default: 1 2)");
   cmd->add_option("--seed", bo->seed, "Seed")->capture_default_str();
-  bo->camera.add(cmd);
+  cmd->add_option("--max-flow-px", bo->flows, "Adaptive-step bounds to compare, render pixels per render (default: the simulator's)")
+      ->check(CLI::Range(0.05, 8.0));
+  bo->camera.add(cmd, false);
   cmd->callback([bo, &registry] { registry.action = [bo] { return run_bench_sim(*bo); }; });
 }
 
