@@ -79,7 +79,6 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   auto method = app::parse_method(o.method);
   if (!method) return report(method.error());
   if (o.fixed_latency_us < 0) return report({ErrorCode::invalid_argument, "--fixed-latency-us: must be >= 0"});
-  if (!(o.off_route_m >= 0)) return report({ErrorCode::invalid_argument, "--off-route-m: must be >= 0 (0 disables the bound)"});
   app::SimRepeatOptions opt;
   opt.method = *method;
   opt.seed = o.seed;
@@ -94,6 +93,7 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
     if (!p) return report({ErrorCode::invalid_argument, "--start" + p.error().message.substr(6)});
     opt.start = *p;
   }
+  if (auto ok = app::check_repeat_options(opt); !ok) return report(ok.error());
   if (auto ok = check_out_dir(o.out, o.force, "run directory"); !ok) return report(ok.error());
   auto map = app::load_sim_map(o.map);
   if (!map) return report(map.error());

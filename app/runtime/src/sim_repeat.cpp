@@ -294,6 +294,11 @@ Result<SimMap> load_sim_map(const fs::path& dir) {
   return out;
 }
 
+Result<void> check_repeat_options(const SimRepeatOptions& options) {
+  if (!(options.off_route_m >= 0.0)) return fail(ErrorCode::invalid_argument, "--off-route-m: must be >= 0 (0 disables the bound)");
+  return {};
+}
+
 Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const SimRepeatOptions& options,
                                    const RunProgress& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -341,11 +346,10 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
     timed.emplace(std::move(*f));
   }
 
-  if (!(options.off_route_m >= 0.0)) return fail(ErrorCode::invalid_argument, "--off-route-m: must be >= 0 (0 disables the bound)");
+  if (auto ok = check_repeat_options(options); !ok) return std::unexpected(ok.error());
   // The taught path (ground truth), for the off-route bound: a robot that wanders this far from
   // it, even in the open and even if it later comes back, would have needed an operator.
-  const auto teach_points = positions(m.truth);
-  auto teach_index = NearestPointIndex::make(teach_points);
+  auto teach_index = NearestPointIndex::make(positions(m.truth));
   if (!teach_index) return std::unexpected(teach_index.error());
 
   const bool polar = method == RepeatMethod::dallosto;

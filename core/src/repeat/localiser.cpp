@@ -363,9 +363,8 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
     // a strong lateral correction) it pushes the goal sideways, away from the robot, until the
     // controller cannot reach it: on outdoor-3 the robot stopped 0.4 m beside its goal and never
     // moved again. So it is skipped while the goal bears more than kAlongMaxBearingRad.
-    const Eigen::Vector2d to_goal = goal_.T_odom_goal.t() - T_odom_base.t();
-    const double cb = std::cos(T_odom_base.yaw_rad), sb = std::sin(T_odom_base.yaw_rad);
-    const double bearing = std::atan2(-sb * to_goal.x() + cb * to_goal.y(), cb * to_goal.x() + sb * to_goal.y());
+    const Pose2 T_base_goal = T_odom_base.inverse() * goal_.T_odom_goal;
+    const double bearing = std::atan2(T_base_goal.y_m, T_base_goal.x_m);
     // Nor towards a stop goal (the end of an open route; turning goals take no correction at
     // all): the robot brakes for it, frames taken while braking can look like earlier nodes
     // (time windows hold fewer events), and pushing the goal on made it run away from the robot,

@@ -45,7 +45,6 @@ Result<EventCamera> EventCamera::make(Geometry sensor, int render_width, int ren
   for (auto& pt : cam.parts_) {
     pt.scratch.reserve(1 << 16);
     pt.due.reserve(static_cast<std::size_t>(render_width));
-    pt.due_l0.reserve(static_cast<std::size_t>(render_width));
   }
   cam.counts_.reserve(1 << 16);
   return cam;
@@ -167,23 +166,22 @@ void EventCamera::detect(std::span<const float> linear, TimeUs t_us, int c0, int
     // Find the blocks to visit and prefetch their state (scattered over tens of MB: the misses
     // were most of the model's cost), then visit them in pixel order.
     pt.due.clear();
-    pt.due_l0.clear();
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t p = row + static_cast<std::size_t>(c0) + i;
       const float l1 = lrow[i];
       if (l1 > hi_[p] || l1 < lo_[p]) {
         pt.due.push_back(static_cast<std::uint32_t>(p));
-        pt.due_l0.push_back(l_prev_[p]);
         const char* st = reinterpret_cast<const char*>(state_.data() + p * 3 * kk_);
         for (std::size_t b = 0; b < 3 * kk_ * sizeof(float); b += 64) __builtin_prefetch(st + b, 1);
         const char* la = reinterpret_cast<const char*>(last_.data() + p * kk_);
         for (std::size_t b = 0; b < kk_ * sizeof(TimeUs); b += 64) __builtin_prefetch(la + b, 1);
+      } else {
+        l_prev_[p] = l1;
       }
-      l_prev_[p] = l1;
     }
-    for (std::size_t j = 0; j < pt.due.size(); ++j) {
-      const std::size_t p = pt.due[j];
-      process_block(p, pt.due_l0[j], l_new_[p], t0, dt, pt);
+    for (const std::uint32_t p : pt.due) {
+      process_block(p, l_prev_[p], l_new_[p], t0, dt, pt);
+      l_prev_[p] = l_new_[p];
     }
   }
 }

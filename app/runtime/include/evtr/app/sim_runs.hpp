@@ -97,6 +97,9 @@ struct SimRepeatOptions {
   double off_route_m = 1.0;        ///< fail ("off_route") once the robot is this far from the taught path (0: never)
 };
 
+/// Errors for options sim_repeat() cannot run with (named by their command-line flags).
+Result<void> check_repeat_options(const SimRepeatOptions& options);
+
 /// One row of trajectory.csv.
 struct TrajectoryRow {
   TimeUs t_us = 0;            ///< virtual time

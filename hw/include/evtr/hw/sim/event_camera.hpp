@@ -104,7 +104,6 @@ class EventCamera {
   struct Part {
     std::vector<Event> scratch;
     std::vector<std::uint32_t> due;  // render pixels of the current row that must be visited
-    std::vector<float> due_l0;       // and their previous log intensity
     std::uint64_t signal = 0, noise = 0, dropped = 0;
   };
   void process_block(std::size_t p, float l0, float l1, TimeUs t0, TimeUs dt, Part& pt) noexcept;

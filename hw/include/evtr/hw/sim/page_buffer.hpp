@@ -6,6 +6,7 @@
 
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdlib>
 #include <cstring>
@@ -26,11 +27,11 @@ class PageBuffer {
     constexpr std::size_t kHuge = std::size_t{2} << 20;
     const std::size_t bytes = n * sizeof(T);
     const std::size_t align = bytes >= kHuge ? kHuge : 64;
-    const std::size_t rounded = (bytes + align - 1) / align * align;
-    void* p = std::aligned_alloc(align, rounded == 0 ? align : rounded);
+    const std::size_t rounded = std::max(align, (bytes + align - 1) / align * align);  // aligned_alloc needs a multiple
+    void* p = std::aligned_alloc(align, rounded);
     if (p == nullptr) throw std::bad_alloc();
     if (align == kHuge) (void)madvise(p, rounded, MADV_HUGEPAGE);  // a hint: without it, the same values, slower
-    std::memset(p, 0, rounded == 0 ? align : rounded);
+    std::memset(p, 0, rounded);
     data_.reset(static_cast<T*>(p));
   }
   T* data() noexcept { return data_.get(); }
