@@ -149,6 +149,19 @@ TEST_F(ClosedLoop, StartOffTheSideAndTurnedConvergesWithinTenMetres) {
   EXPECT_GT(run.evaluation.samples.back().travelled_m, 20.0);
   EXPECT_LT(c.max_after_m, 0.05) << "every sample with travelled_m >= 10 must have XTE < 5 cm";
   EXPECT_LE(c.settled_at_m, 10.0);
+
+  // The frame statistics of result.json and the raw rho of every candidate in corrections.csv.
+  EXPECT_GT(run.best_score_p50, 0.1);
+  EXPECT_LE(run.best_score_p50, 1.0);
+  EXPECT_GT(run.best_rho_p50, 1.0);  // raw: a count of coinciding event pixels, not a normalised score
+  const std::string json = result_json(run);
+  EXPECT_NE(json.find("\"best_rho_p50\""), std::string::npos);
+  EXPECT_NE(json.find("\"best_score_p50\""), std::string::npos);
+  ASSERT_FALSE(run.corrections.empty());
+  for (const auto& cand : run.corrections.front().candidates) {
+    EXPECT_GT(cand.rho, 0.0);
+    EXPECT_GE(cand.rho, cand.score);
+  }
 }
 
 TEST_F(ClosedLoop, OdometryScaleErrorKeepsTheGoalOnTheTrueNode) {

@@ -136,8 +136,27 @@ TEST(SuiteFormat, AblationTableAndTargets) {
   EXPECT_NE(md.find("**PASS** time windows fail at least one speed other than the teach speed: failed indoor-1 at 1.00 m/s"),
             std::string::npos)
       << md;
+  // No frame statistics (runs of an older result.json): no section.
+  EXPECT_EQ(md.find("## Frame statistics"), std::string::npos) << md;
   rep.runs[5].success = true;
   EXPECT_NE(ablation_markdown(rep).find("**FAIL** time windows"), std::string::npos);
+
+  // Frame statistics against the teach speed: count windows steady, time windows growing.
+  const double rho[] = {1000.0, 1010.0, 990.0, 500.0, 750.0, 1000.0};
+  for (std::size_t i = 0; i < 6; ++i) {
+    rep.runs[i].best_rho_p50 = rho[i];
+    rep.runs[i].best_score_p50 = 0.5;
+  }
+  rep.runs[0].best_rho_p50 = 0.0;  // the teach-speed count run has none: the first speed that has is the reference
+  const std::string stats = ablation_markdown(rep);
+  EXPECT_NE(stats.find("## Frame statistics"), std::string::npos) << stats;
+  EXPECT_NE(stats.find("| indoor-1 | Event VT&R (count windows) | — | 0.66 m/s: 1010 (1.00x) / 0.500 | 1.00 m/s: 990 (0.98x) / 0.500 |"),
+            std::string::npos)
+      << stats;
+  EXPECT_NE(stats.find("| indoor-1 | Event VT&R (time windows) | 0.33 m/s: 500 (1.00x) / 0.500 | 0.66 m/s: 750 (1.50x) / 0.500 | "
+                       "1.00 m/s: 1000 (2.00x) / 0.500 |"),
+            std::string::npos)
+      << stats;
 }
 
 TEST(SuiteFormat, CsvHasTheUnionOfKeysAndQuotes) {

@@ -401,6 +401,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
 
   const bool subpixel = uses_events(method) && config.match.subpixel;
   std::vector<double> latencies;
+  std::vector<double> best_rhos, best_scores;  // per match: the best candidate's rho and score
   std::vector<CandidateMatch> scratch;
   InFlight flight;
   flight.window.reserve(64);
@@ -441,6 +442,12 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
     const Pose2 pose = detail::interpolate(prev, cur, t_c);
     // The goal may have moved on while the match ran: hand the localiser the matches of its
     // current window, or skip when a node of that window was not matched.
+    if (!flight.matches.empty()) {
+      const auto best = std::max_element(flight.matches.begin(), flight.matches.end(),
+                                         [](const CandidateMatch& a, const CandidateMatch& b) { return a.score < b.score; });
+      best_rhos.push_back(best->rho);
+      best_scores.push_back(best->score);
+    }
     const auto win = loc.window();
     bool same = win.size() == flight.window.size() && std::equal(win.begin(), win.end(), flight.window.begin());
     std::span<const CandidateMatch> use(flight.matches);
@@ -464,7 +471,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
       if (row.correction.applied) {
         ++correction_count;
         for (std::size_t i = 0; i < win.size(); ++i)
-          row.candidates.push_back({win[i], subpixel ? use[i].offset_subpx : use[i].offset_px * 1.0, use[i].score});
+          row.candidates.push_back({win[i], subpixel ? use[i].offset_subpx : use[i].offset_px * 1.0, use[i].score, use[i].rho});
         res.corrections.push_back(std::move(row));
       }
     }
@@ -739,6 +746,8 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   res.duration_s = to_seconds(sim.now_us());
   res.goal_index_error_max = goal_err_max;
   res.goal_index_within_one = goal_err_n > 0 ? static_cast<double>(goal_err_ok) / static_cast<double>(goal_err_n) : 0.0;
+  res.best_rho_p50 = percentile_nearest_rank(best_rhos, 50.0);
+  res.best_score_p50 = percentile_nearest_rank(best_scores, 50.0);
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (progress) progress(1.0);
   return res;
@@ -774,6 +783,8 @@ std::string result_json(const SimRepeatResult& r) {
   j["skipped_frames"] = r.skipped_frames;
   j["goal_index_error_max"] = r.goal_index_error_max;
   j["goal_index_within_one"] = r.goal_index_within_one;
+  j["best_rho_p50"] = r.best_rho_p50;
+  j["best_score_p50"] = r.best_score_p50;
   return j.dump(2) + "\n";
 }
 
@@ -796,7 +807,8 @@ Result<void> write_repeat_outputs(const SimRepeatResult& r, const fs::path& dir)
                         c.goal, k.applied ? 1 : 0, k.u, k.best_node, k.best_score, k.dtheta_rad, k.drho, k.rotation_rad,
                         k.shift_m);
     for (std::size_t i = 0; i < c.candidates.size(); ++i)
-      corr += fmt::format("{}{}:{:g}:{:.4f}", i ? ";" : "", c.candidates[i].node, c.candidates[i].offset, c.candidates[i].score);
+      corr += fmt::format("{}{}:{:g}:{:.4f}:{:.6g}", i ? ";" : "", c.candidates[i].node, c.candidates[i].offset,
+                          c.candidates[i].score, c.candidates[i].rho);
     corr += "\n";
   }
   for (auto ok : {detail::write_text_atomic(dir / "trajectory.csv", traj), detail::write_text_atomic(dir / "corrections.csv", corr),

@@ -101,6 +101,8 @@ Result<SuiteRun> parse_result(const std::string& text, const std::string& name) 
     r.xte_mean_m = j.value("xte_mean_m", 0.0);
     r.xte_std_m = j.value("xte_std_m", 0.0);
     r.wall_s = j.value("wall_s", 0.0);
+    r.best_rho_p50 = j.value("best_rho_p50", 0.0);
+    r.best_score_p50 = j.value("best_score_p50", 0.0);
     r.detail = j.value("detail", std::string());
   } catch (const std::exception& e) {
     return fail(ErrorCode::format, name + ": " + e.what());
@@ -431,6 +433,55 @@ std::string table_markdown(const SuiteReport& rep) {
   return md;
 }
 
+// The paper's premise, measured: per world, method and speed, the median over every match of the
+// best candidate's raw rho and normalised score (first seed), and rho relative to the teach speed's.
+std::string frame_statistics_markdown(const SuiteReport& rep) {
+  std::string md =
+      "\n## Frame statistics\n\n"
+      "Median over every match of the best candidate's raw correlation peak rho (paper Eq. 4) and its normalised "
+      "score, at each repeat speed; in brackets rho against rho at the teach speed (or at the first speed when the teach speed was not repeated). A window "
+      "whose frames do not change with speed keeps rho at 1.00x.\n\n"
+      "| World | Method |";
+  std::size_t columns = 0;
+  for (const auto& sc : rep.speeds) columns = std::max(columns, sc.repeat_speeds_mps.size());
+  for (std::size_t i = 0; i < columns; ++i) md += fmt::format(" speed {}: rho / score |", i + 1);
+  md += "\n|---|---|";
+  for (std::size_t i = 0; i < columns; ++i) md += "---|";
+  md += "\n";
+  bool any = false;
+  for (const auto& sc : rep.speeds) {
+    for (const auto& m : rep.methods) {
+      std::vector<const SuiteRun*> first;
+      for (double v : sc.repeat_speeds_mps) {
+        const auto runs = select(rep, sc.world, m, v);
+        first.push_back(runs.empty() || runs.front()->best_rho_p50 <= 0.0 ? nullptr : runs.front());
+      }
+      // The reference: the run at the teach speed, else the first speed that ran.
+      const SuiteRun* ref = nullptr;
+      for (std::size_t i = 0; i < first.size(); ++i) {
+        if (first[i] == nullptr) continue;
+        if (ref == nullptr) ref = first[i];
+        if (same_speed(sc.repeat_speeds_mps[i], sc.teach_speed_mps)) {
+          ref = first[i];
+          break;
+        }
+      }
+      if (ref == nullptr) continue;
+      any = true;
+      md += fmt::format("| {} | {} |", sc.world, display_name(m));
+      for (std::size_t i = 0; i < columns; ++i) {
+        const SuiteRun* r = i < first.size() ? first[i] : nullptr;
+        if (r == nullptr) md += " — |";
+        else
+          md += fmt::format(" {} m/s: {:.0f} ({:.2f}x) / {:.3f} |", speed_text(r->speed_mps), r->best_rho_p50,
+                            r->best_rho_p50 / ref->best_rho_p50, r->best_score_p50);
+      }
+      md += "\n";
+    }
+  }
+  return any ? md : std::string();
+}
+
 std::string ablation_markdown(const SuiteReport& rep) {
   std::string md = fmt::format("# Suite \"{}\": repeat speed against teach speed (Fig. 4)\n\n", rep.name);
   md += fmt::format("Each map is taught once and repeated at several speeds, with count windows (event) and with fixed-time "
@@ -463,6 +514,7 @@ std::string ablation_markdown(const SuiteReport& rep) {
     }
   }
   time_fails.erase(std::unique(time_fails.begin(), time_fails.end()), time_fails.end());
+  md += frame_statistics_markdown(rep);
   md += "\n## Targets (the paper's claims)\n\n";
   const bool has_count = std::find(rep.methods.begin(), rep.methods.end(), "event") != rep.methods.end();
   const bool has_time = std::find(rep.methods.begin(), rep.methods.end(), "event-time") != rep.methods.end();

@@ -117,6 +117,7 @@ struct CandidateRow {
   std::uint32_t node = 0;  ///< map node
   double offset = 0.0;     ///< offset d_j (compressed columns, or NCC pixels)
   double score = 0.0;      ///< normalised score
+  double rho = 0.0;        ///< raw correlation peak rho_j (paper Eq. 4; NCC baselines: the NCC)
 };
 
 /// One row of corrections.csv: a match that corrected the goal, and what it did.
@@ -152,6 +153,11 @@ struct SimRepeatResult {
   std::uint64_t skipped_frames = 0;      ///< frames dropped because the matcher was busy (newest wins)
   double goal_index_error_max = 0.0;     ///< max |goal - 1 - nearest node| while repeating
   double goal_index_within_one = 0.0;    ///< fraction of control steps with |goal - 1 - nearest| <= 1
+  /// Median over every match of the best candidate's (highest normalised score's) raw rho_j and
+  /// normalised score: how the frames' statistics move with the repeat speed (the ablation). For
+  /// the NCC baselines both are the NCC.
+  double best_rho_p50 = 0.0;
+  double best_score_p50 = 0.0;           ///< see best_rho_p50
 };
 
 /// A taught map with what the simulator needs to repeat it.

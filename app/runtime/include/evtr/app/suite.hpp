@@ -82,6 +82,8 @@ struct SuiteRun {
   double xte_mean_m = 0.0;         ///< XTE mean
   double xte_std_m = 0.0;          ///< XTE population std
   double wall_s = 0.0;             ///< wall time of the run
+  double best_rho_p50 = 0.0;       ///< result.json best_rho_p50 (0 when absent)
+  double best_score_p50 = 0.0;     ///< result.json best_score_p50 (0 when absent)
   std::string detail;              ///< how it ended
   std::filesystem::path dir;       ///< run directory, relative to the suite's output directory
   bool reused = false;             ///< read back from an earlier suite run
