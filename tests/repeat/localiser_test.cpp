@@ -209,6 +209,45 @@ TEST(Localiser, NoAlongPathCorrectionTowardsTheEndOfTheRoute) {
   EXPECT_NEAR(std::hypot(l.goal().T_odom_goal.x_m - 1.65, l.goal().T_odom_goal.y_m), x_before - 1.65, 1e-12);
 }
 
+TEST(Localiser, OneGoalIsPushedAtMostOneNodeSpacing) {
+  // Frames that keep putting the robot two nodes behind (node 3 best while the goal is 6) push the
+  // goal further away. With a large gain the first push would take the goal to 2 steps ahead of
+  // the robot (0.4 m); one goal is pushed 1 node spacing (0.2 m) in all, so it stops 0.35 m ahead.
+  LocaliserConfig c = test_config();
+  c.g_rho = 1.0;
+  Localiser l = make(straight(20), c);
+  start_at(l, 5, {1.0, 0.0, 0.0});
+  ASSERT_EQ(l.goal().index, 6u);
+  // Nodes k-1 and k above min_score (the correction applies), node 3 far better.
+  const auto behind = [&] {
+    return matches_for(l, 0.05, {{3, cm(0.6)}, {static_cast<std::uint32_t>(l.goal().index - 1), cm(0.15)},
+                                 {static_cast<std::uint32_t>(l.goal().index), cm(0.15)}});
+  };
+  l.update({1.05, 0.0, 0.0}, 50'000, behind());
+  EXPECT_NEAR(l.last_correction().shift_m, 0.2, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, 1.4, 1e-12);
+  for (TimeUs t = 100'000; t <= 500'000; t += 50'000) {
+    l.update({1.05, 0.0, 0.0}, t, behind());
+    EXPECT_LT(l.last_correction().drho, 0.0);
+    EXPECT_EQ(l.last_correction().shift_m, 0.0) << "t = " << t;
+  }
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, 1.4, 1e-12);
+  // The next goal may be pushed again, by as much.
+  l.advance(l.goal().T_odom_goal);
+  ASSERT_EQ(l.goal().index, 7u);
+  const double x7 = l.goal().T_odom_goal.x_m;
+  l.update(l.previous_goal(), 600'000, behind());
+  EXPECT_GT(l.last_correction().shift_m, 0.0);
+  EXPECT_LE(l.goal().T_odom_goal.x_m - x7, 0.2 + 1e-12);
+
+  // Pulling the goal back (frames put the robot ahead: node 9 best) is not bounded by it.
+  Localiser back = make(straight(20), c);
+  start_at(back, 5, {1.0, 0.0, 0.0});
+  back.update({1.05, 0.0, 0.0}, 50'000, matches_for(back, 0.05, {{9, cm(0.6)}, {5, cm(0.15)}, {6, cm(0.15)}}));
+  EXPECT_GT(back.last_correction().drho, 0.0);
+  EXPECT_LT(back.last_correction().shift_m, -0.1);
+}
+
 TEST(Localiser, RawRhoThreshold) {
   LocaliserConfig cfg = test_config();
   cfg.threshold_on = AlongPathThreshold::raw;

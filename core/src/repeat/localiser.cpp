@@ -135,6 +135,7 @@ bool Localiser::next_index(std::size_t k, std::size_t& next) const noexcept {
 void Localiser::set_goal(std::size_t k) noexcept {
   std::size_t next = 0;
   goal_.index = k;
+  pushed_m_ = 0.0;
   goal_.stop = nodes_[k].kind == NodeKind::turning || !next_index(k, next);
   fill_window();
 }
@@ -380,6 +381,8 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
       // would run away from it (seen right after in-place turns with large gains).
       const double len = (goal_.T_odom_goal.t() - T_odom_base.t()).norm();
       last_.shift_m = std::min(last_.shift_m, std::max(0.0, 2.0 * config_.goal_spacing_m - len));
+      last_.shift_m = std::min(last_.shift_m, std::max(0.0, kMaxPushPerGoal * config_.goal_spacing_m - pushed_m_));
+      if (last_.shift_m > 0.0) pushed_m_ += last_.shift_m;
       goal_.T_odom_goal = scale_towards(T_odom_base, goal_.T_odom_goal, last_.shift_m);
     }
     last_.applied = true;

@@ -129,6 +129,11 @@ class Localiser {
   /// Eq. 9 is applied only while the goal bears at most this much from the robot's heading (30
   /// degrees): beyond, scaling the robot -> goal vector moves the goal sideways, not along the path.
   static constexpr double kAlongMaxBearingRad = 0.5235987755982988;
+  /// Eq. 9 pushes one goal further away by at most this many node spacings in all: the next goal
+  /// inherits the correction through the chain, so a steady along-path error needs far less per
+  /// goal (a 10 % odometry scale error: 0.1), while frames that keep matching nodes behind the
+  /// goal can no longer push it on as fast as the robot drives (past the end of the route).
+  static constexpr double kMaxPushPerGoal = 1.0;
   /// Eq. 9: the goal moved along the robot -> goal direction so that the distance changes by
   /// shift_m (never past the robot). Heading unchanged.
   static Pose2 scale_towards(const Pose2& T_odom_base, const Pose2& T_odom_goal, double shift_m) noexcept;
@@ -170,6 +175,7 @@ class Localiser {
   double closing_m_ = 0.0;           // last node -> node 0 (circular maps)
   Pose2 last_pose_;
   double weak_distance_m_ = 0.0;
+  double pushed_m_ = 0.0;  // Eq. 9 push applied to the current goal so far (kMaxPushPerGoal)
   Correction last_;
 };
 
