@@ -440,14 +440,14 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   auto apply = [&]() {
     const TimeUs t_c = flight.t_done_us;
     const Pose2 pose = detail::interpolate(prev, cur, t_c);
-    // The goal may have moved on while the match ran: hand the localiser the matches of its
-    // current window, or skip when a node of that window was not matched.
-    if (!flight.matches.empty()) {
+    if (!flight.matches.empty()) {  // the frame statistics of result.json
       const auto best = std::max_element(flight.matches.begin(), flight.matches.end(),
                                          [](const CandidateMatch& a, const CandidateMatch& b) { return a.score < b.score; });
       best_rhos.push_back(best->rho);
       best_scores.push_back(best->score);
     }
+    // The goal may have moved on while the match ran: hand the localiser the matches of its
+    // current window, or skip when a node of that window was not matched.
     const auto win = loc.window();
     bool same = win.size() == flight.window.size() && std::equal(win.begin(), win.end(), flight.window.begin());
     std::span<const CandidateMatch> use(flight.matches);

@@ -439,8 +439,8 @@ std::string frame_statistics_markdown(const SuiteReport& rep) {
   std::string md =
       "\n## Frame statistics\n\n"
       "Median over every match of the best candidate's raw correlation peak rho (paper Eq. 4) and its normalised "
-      "score, at each repeat speed; in brackets rho against rho at the teach speed (or at the first speed when the teach speed was not repeated). A window "
-      "whose frames do not change with speed keeps rho at 1.00x.\n\n"
+      "score, at each repeat speed; in brackets rho against rho at the teach speed (or at the first speed when "
+      "the teach speed was not repeated). A window whose frames do not change with speed keeps rho at 1.00x.\n\n"
       "| World | Method |";
   std::size_t columns = 0;
   for (const auto& sc : rep.speeds) columns = std::max(columns, sc.repeat_speeds_mps.size());
