@@ -377,12 +377,13 @@ LocaliserState Localiser::update(const Pose2& T_odom_base_in, TimeUs t_us,
     if (along) {
       last_.drho = drho;
       last_.shift_m = -config_.g_rho * config_.paper_rate_hz * drho * config_.goal_spacing_m * dt_s;
-      // Never push the goal beyond two steps ahead: a goal pushed faster than the robot drives
-      // would run away from it (seen right after in-place turns with large gains).
+      // A goal pushed faster than the robot drives would run away from it (seen right after
+      // in-place turns with large gains, and near the end of outdoor-2 with time windows): never
+      // push it beyond two steps ahead of the robot, nor by more than kMaxPushPerGoal in all.
       const double len = (goal_.T_odom_goal.t() - T_odom_base.t()).norm();
-      last_.shift_m = std::min(last_.shift_m, std::max(0.0, 2.0 * config_.goal_spacing_m - len));
-      last_.shift_m = std::min(last_.shift_m, std::max(0.0, kMaxPushPerGoal * config_.goal_spacing_m - pushed_m_));
-      if (last_.shift_m > 0.0) pushed_m_ += last_.shift_m;
+      const double push_room_m = std::min(2.0 * config_.goal_spacing_m - len, kMaxPushPerGoal * config_.goal_spacing_m - pushed_m_);
+      last_.shift_m = std::min(last_.shift_m, std::max(0.0, push_room_m));
+      pushed_m_ += std::max(0.0, last_.shift_m);
       goal_.T_odom_goal = scale_towards(T_odom_base, goal_.T_odom_goal, last_.shift_m);
     }
     last_.applied = true;
