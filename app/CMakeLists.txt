@@ -11,3 +11,12 @@ add_executable(evtr ${EVTR_APP_SOURCES})
 target_include_directories(evtr PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(evtr PRIVATE evtr_runtime evtr_core evtr_hw CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_imgcodecs PkgConfig::FFTW3F evtr_warnings evtr_tuning)
+
+# `cmake --install BUILD --prefix P`: P/bin/evtr, with the shipped worlds and default configuration
+# in P/share/evtr, where the installed binary finds them (app/src/cmd_sim.cpp: worlds_dir).
+include(GNUInstallDirs)
+file(RELATIVE_PATH EVTR_INSTALLED_WORLDS ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/evtr/worlds)
+target_compile_definitions(evtr PRIVATE EVTR_INSTALLED_WORLDS="${EVTR_INSTALLED_WORLDS}")
+install(TARGETS evtr RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/assets/worlds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/evtr/worlds FILES_MATCHING PATTERN "*.yaml")
+install(FILES ${PROJECT_SOURCE_DIR}/assets/config/default.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/evtr/config)

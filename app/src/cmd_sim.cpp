@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <numbers>
 #include <string>
@@ -31,24 +32,41 @@ namespace evtr::cli {
 
 namespace fs = std::filesystem;
 
-// assets/worlds of the source tree: beside the working directory, or above the executable
-// (build trees live inside the source tree).
-fs::path worlds_dir() {
+// The shipped worlds: $EVTR_WORLDS if set; else assets/worlds beside the working directory, in a
+// directory above the executable (build trees live inside the source tree), or where
+// `cmake --install` put them relative to the installed executable.
+Result<fs::path> worlds_dir() {
   std::error_code ec;
-  if (fs::exists("assets/worlds", ec)) return "assets/worlds";
-  fs::path p = fs::read_symlink("/proc/self/exe", ec);
-  for (; !ec && !p.empty() && p != p.root_path(); p = p.parent_path())
-    if (fs::exists(p / "assets" / "worlds", ec)) return p / "assets" / "worlds";
-  return "assets/worlds";
+  if (const char* env = std::getenv("EVTR_WORLDS"); env != nullptr && *env != '\0') {
+    if (fs::is_directory(env, ec)) return fs::path(env);
+    return fail(ErrorCode::not_found, fmt::format("EVTR_WORLDS={}: not a directory of world files", env));
+  }
+  if (fs::is_directory("assets/worlds", ec)) return fs::path("assets/worlds");
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec && !exe.empty()) {
+    const fs::path installed = (exe.parent_path() / EVTR_INSTALLED_WORLDS).lexically_normal();
+    if (fs::is_directory(installed, ec)) return installed;
+    for (fs::path p = exe.parent_path(); !p.empty() && p != p.root_path(); p = p.parent_path())
+      if (fs::is_directory(p / "assets" / "worlds", ec)) return p / "assets" / "worlds";
+    return fail(ErrorCode::not_found,
+                fmt::format("no shipped worlds: looked for assets/worlds in the working directory and above {}, and for "
+                            "{}; set EVTR_WORLDS to the directory of the world files",
+                            exe.parent_path().string(), installed.string()));
+  }
+  return fail(ErrorCode::not_found,
+              "no shipped worlds: no assets/worlds in the working directory; set EVTR_WORLDS to the directory of the world "
+              "files");
 }
 
 // A world argument is a path, or the name of a shipped world ("smoke", "indoor-1").
 Result<sim::World> load_named_world(const std::string& arg) {
   std::error_code ec;
   if (fs::exists(arg, ec)) return sim::load_world(arg);
-  const fs::path shipped = worlds_dir() / (arg + ".yaml");
+  auto dir = worlds_dir();
+  if (!dir) return fail(ErrorCode::not_found, arg + ": no such world file, and " + dir.error().message);
+  const fs::path shipped = *dir / (arg + ".yaml");
   if (fs::exists(shipped, ec)) return sim::load_world(shipped);
-  return fail(ErrorCode::not_found, arg + ": no such world file, and no shipped world of that name in " + worlds_dir().string());
+  return fail(ErrorCode::not_found, arg + ": no such world file, and no shipped world of that name in " + dir->string());
 }
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;

@@ -67,7 +67,9 @@ int run(app::SuiteSpec spec, const SuiteCli& o, const GlobalOptions& global) {
   if (!config) return report(config.error());
   spec.config = *config;
   spec.out = o.out;
-  spec.worlds_dir = worlds_dir();
+  auto worlds = worlds_dir();
+  if (!worlds) return report(worlds.error());
+  spec.worlds_dir = *worlds;
   spec.jobs = o.jobs;
   spec.force = o.force;
   spec.plots = !o.no_plots;

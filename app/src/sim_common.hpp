@@ -13,8 +13,9 @@
 
 namespace evtr::cli {
 
-/// assets/worlds of the source tree: beside the working directory, or above the executable.
-std::filesystem::path worlds_dir();
+/// The directory of the shipped worlds: $EVTR_WORLDS, else assets/worlds beside the working
+/// directory or above the executable, else the installed share/evtr/worlds; an error lists where it looked.
+Result<std::filesystem::path> worlds_dir();
 /// A world argument is a path, or the name of a shipped world ("smoke", "indoor-1").
 Result<sim::World> load_named_world(const std::string& arg);
 /// "X,Y,YAW_DEG" (metres, degrees) -> pose; the message names --pose.

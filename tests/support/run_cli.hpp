@@ -45,11 +45,11 @@ inline std::string slurp(const std::filesystem::path& p) {
   return s.str();
 }
 
-/// Runs `evtr <args>` (args are passed to /bin/sh as written) with stdin closed.
-inline CliResult run_cli(const std::string& args) {
+/// Runs a /bin/sh command line with stdin closed, capturing its exit code, stdout and stderr.
+inline CliResult run_command(const std::string& command) {
   TempDir dir;
   const auto out = dir / "out", err = dir / "err";
-  const std::string cmd = std::string("'") + EVTR_CLI + "' " + args + " </dev/null >'" + out.string() + "' 2>'" + err.string() + "'";
+  const std::string cmd = command + " </dev/null >'" + out.string() + "' 2>'" + err.string() + "'";
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -57,5 +57,10 @@ inline CliResult run_cli(const std::string& args) {
   r.err = slurp(err);
   return r;
 }
+
+#ifdef EVTR_CLI
+/// Runs `evtr <args>` (args are passed to /bin/sh as written) with stdin closed.
+inline CliResult run_cli(const std::string& args) { return run_command(std::string("'") + EVTR_CLI + "' " + args); }
+#endif
 
 }  // namespace evtr::test
