@@ -117,6 +117,24 @@ TEST(SuiteFormat, TargetsSayPassOrFail) {
   EXPECT_NE(table_markdown(rep).find("**FAIL** odometry only"), std::string::npos);
 }
 
+TEST(SuiteFormat, TargetsOfMethodsNotAskedForAreNotApplicable) {
+  // `--methods event`: the odometry and baseline lines say N/A, not FAIL.
+  SuiteReport rep = hand_made_table();
+  rep.methods = {"event"};
+  std::erase_if(rep.runs, [](const SuiteRun& r) { return r.method != "event"; });
+  const std::string md = table_markdown(rep);
+  EXPECT_NE(md.find("- N/A odometry only fails before 40%: method odom not run"), std::string::npos) << md;
+  EXPECT_NE(md.find("- N/A Dall'Osto and Nourizadeh reported side by side: methods dallosto and nourizadeh not run"),
+            std::string::npos)
+      << md;
+  EXPECT_EQ(md.find("**FAIL** Dall'Osto"), std::string::npos) << md;
+
+  // Asked for but missing on some trajectory: still a FAIL.
+  rep.methods = {"event", "dallosto"};
+  EXPECT_NE(table_markdown(rep).find("**FAIL** Dall'Osto and Nourizadeh reported side by side: on 0/2 and 0/2"),
+            std::string::npos);
+}
+
 TEST(SuiteFormat, AblationTableAndTargets) {
   SuiteReport rep;
   rep.kind = SuiteKind::velocity;

@@ -416,7 +416,10 @@ std::string table_markdown(const SuiteReport& rep) {
   } else {
     md += "- N/A odometry only fails before 40%: method odom not run\n";
   }
-  {
+  const auto asked = [&](const std::string& m) { return std::ranges::find(rep.methods, m) != rep.methods.end(); };
+  if (!asked("dallosto") && !asked("nourizadeh")) {
+    md += "- N/A Dall'Osto and Nourizadeh reported side by side: methods dallosto and nourizadeh not run\n";
+  } else {
     auto covered = [&](const std::string& m) {
       int n = 0;
       for (const auto& w : rep.worlds) n += select(rep, w.name, m).empty() ? 0 : 1;
