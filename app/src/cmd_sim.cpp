@@ -32,9 +32,9 @@ namespace evtr::cli {
 
 namespace fs = std::filesystem;
 
-// The shipped worlds: $EVTR_WORLDS if set; else assets/worlds beside the working directory, in a
-// directory above the executable (build trees live inside the source tree), or where
-// `cmake --install` put them relative to the installed executable.
+// The shipped worlds: $EVTR_WORLDS if set; else assets/worlds beside the working directory; else
+// where `cmake --install` put them relative to the installed executable; else assets/worlds in a
+// directory above the executable (build trees live inside the source tree).
 Result<fs::path> worlds_dir() {
   std::error_code ec;
   if (const char* env = std::getenv("EVTR_WORLDS"); env != nullptr && *env != '\0') {

@@ -14,7 +14,8 @@
 namespace evtr::cli {
 
 /// The directory of the shipped worlds: $EVTR_WORLDS, else assets/worlds beside the working
-/// directory or above the executable, else the installed share/evtr/worlds; an error lists where it looked.
+/// directory, else the installed share/evtr/worlds, else assets/worlds above the executable; an
+/// error lists where it looked.
 Result<std::filesystem::path> worlds_dir();
 /// A world argument is a path, or the name of a shipped world ("smoke", "indoor-1").
 Result<sim::World> load_named_world(const std::string& arg);
