@@ -42,20 +42,17 @@ Result<fs::path> worlds_dir() {
     return fail(ErrorCode::not_found, fmt::format("EVTR_WORLDS={}: not a directory of world files", env));
   }
   if (fs::is_directory("assets/worlds", ec)) return fs::path("assets/worlds");
+  std::string looked = "assets/worlds in the working directory";
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec && !exe.empty()) {
     const fs::path installed = (exe.parent_path() / EVTR_INSTALLED_WORLDS).lexically_normal();
     if (fs::is_directory(installed, ec)) return installed;
     for (fs::path p = exe.parent_path(); !p.empty() && p != p.root_path(); p = p.parent_path())
       if (fs::is_directory(p / "assets" / "worlds", ec)) return p / "assets" / "worlds";
-    return fail(ErrorCode::not_found,
-                fmt::format("no shipped worlds: looked for assets/worlds in the working directory and above {}, and for "
-                            "{}; set EVTR_WORLDS to the directory of the world files",
-                            exe.parent_path().string(), installed.string()));
+    looked += fmt::format(" and above {}, and for {}", exe.parent_path().string(), installed.string());
   }
   return fail(ErrorCode::not_found,
-              "no shipped worlds: no assets/worlds in the working directory; set EVTR_WORLDS to the directory of the world "
-              "files");
+              "no shipped worlds: looked for " + looked + "; set EVTR_WORLDS to the directory of the world files");
 }
 
 // A world argument is a path, or the name of a shipped world ("smoke", "indoor-1").

@@ -16,10 +16,13 @@ namespace fs = std::filesystem;
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
-// `sim render` of a shipped world, from a working directory outside the source tree.
-std::string render_smoke(const fs::path& evtr, const fs::path& cwd, const fs::path& png, const std::string& env = "") {
-  return "cd " + q(cwd) + " && " + env + q(evtr) + " sim render --world smoke --pose 1,0,0 --out " + q(png);
+// `evtr ARGS` run from a working directory outside the source tree, with ENV ("NAME=value " or "").
+CliResult run_in(const fs::path& cwd, const fs::path& evtr, const std::string& args, const std::string& env = "") {
+  return run_command("cd " + q(cwd) + " && " + env + q(evtr) + " " + args);
 }
+
+// `sim render` of a shipped world into PNG.
+std::string render(const std::string& world, const fs::path& png) { return "sim render --world " + world + " --pose 1,0,0 --out " + q(png); }
 
 TEST(Install, TheInstalledBinaryFindsTheShippedWorldsFromAnyDirectory) {
   TempDir prefix, cwd;
@@ -31,7 +34,7 @@ TEST(Install, TheInstalledBinaryFindsTheShippedWorldsFromAnyDirectory) {
   EXPECT_TRUE(fs::exists(prefix / "share/evtr/worlds/outdoor-3.yaml"));
   EXPECT_TRUE(fs::exists(prefix / "share/evtr/config/default.yaml"));
 
-  const CliResult r = run_command(render_smoke(evtr, cwd.path(), cwd / "view.png"));
+  const CliResult r = run_in(cwd.path(), evtr, render("smoke", cwd / "view.png"));
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(cwd / "view.png"));
   EXPECT_TRUE(fs::exists(cwd / "view_events.png"));
@@ -40,20 +43,20 @@ TEST(Install, TheInstalledBinaryFindsTheShippedWorldsFromAnyDirectory) {
 TEST(Install, EvtrWorldsPointsAtAnotherDirectoryOfWorlds) {
   TempDir worlds, cwd;
   fs::copy_file(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml", worlds / "smoke.yaml");
-  const CliResult ok = run_command(render_smoke(EVTR_CLI, cwd.path(), cwd / "a.png", "EVTR_WORLDS=" + q(worlds.path()) + " "));
+  const std::string env = "EVTR_WORLDS=" + q(worlds.path()) + " ";
+  const CliResult ok = run_in(cwd.path(), EVTR_CLI, render("smoke", cwd / "a.png"), env);
   EXPECT_EQ(ok.exit_code, 0) << ok.err;
   EXPECT_TRUE(fs::exists(cwd / "a.png"));
 
   // A name the directory does not hold is refused with the directory named.
-  const CliResult missing = run_command("cd " + q(cwd.path()) + " && EVTR_WORLDS=" + q(worlds.path()) + " " + q(EVTR_CLI) +
-                                        " sim render --world indoor-1 --pose 1,0,0 --out " + q(cwd / "b.png"));
+  const CliResult missing = run_in(cwd.path(), EVTR_CLI, render("indoor-1", cwd / "b.png"), env);
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.err.find("indoor-1: no such world file, and no shipped world of that name in " + worlds.path().string()),
             std::string::npos)
       << missing.err;
 
   // EVTR_WORLDS that is not a directory is an error that names it, not a silent fallback.
-  const CliResult bad = run_command(render_smoke(EVTR_CLI, cwd.path(), cwd / "c.png", "EVTR_WORLDS=/no/such/dir "));
+  const CliResult bad = run_in(cwd.path(), EVTR_CLI, render("smoke", cwd / "c.png"), "EVTR_WORLDS=/no/such/dir ");
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.err.find("EVTR_WORLDS=/no/such/dir: not a directory of world files"), std::string::npos) << bad.err;
   EXPECT_FALSE(fs::exists(cwd / "c.png"));
@@ -63,7 +66,7 @@ TEST(Install, ACopiedBinarySaysWhereItLookedAndHowToPointIt) {
   TempDir bin, cwd;
   fs::copy_file(EVTR_CLI, bin / "evtr");
   fs::permissions(bin / "evtr", fs::perms::owner_exec, fs::perm_options::add);
-  const CliResult r = run_command(render_smoke(bin / "evtr", cwd.path(), cwd / "view.png"));
+  const CliResult r = run_in(cwd.path(), bin / "evtr", render("smoke", cwd / "view.png"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("smoke: no such world file, and no shipped worlds"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find(bin.path().string()), std::string::npos) << r.err;
@@ -71,8 +74,7 @@ TEST(Install, ACopiedBinarySaysWhereItLookedAndHowToPointIt) {
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
 
   // The suite says the same before it teaches anything.
-  const CliResult suite = run_command("cd " + q(cwd.path()) + " && " + q(bin / "evtr") + " sim table --suite smoke --out " +
-                                      q(cwd / "suite"));
+  const CliResult suite = run_in(cwd.path(), bin / "evtr", "sim table --suite smoke --out " + q(cwd / "suite"));
   EXPECT_EQ(suite.exit_code, 1);
   EXPECT_NE(suite.err.find("no shipped worlds"), std::string::npos) << suite.err;
   EXPECT_FALSE(fs::exists(cwd / "suite"));

@@ -58,9 +58,7 @@ inline CliResult run_command(const std::string& command) {
   return r;
 }
 
-#ifdef EVTR_CLI
 /// Runs `evtr <args>` (args are passed to /bin/sh as written) with stdin closed.
 inline CliResult run_cli(const std::string& args) { return run_command(std::string("'") + EVTR_CLI + "' " + args); }
-#endif
 
 }  // namespace evtr::test

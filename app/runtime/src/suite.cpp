@@ -316,6 +316,9 @@ std::vector<const SuiteRun*> select(const SuiteReport& rep, const std::string& w
   return out;
 }
 
+// Whether the suite was asked to run method m (its target lines say N/A when not).
+bool asked_for(const SuiteReport& rep, const std::string& m) { return std::ranges::find(rep.methods, m) != rep.methods.end(); }
+
 const SuiteWorld* find_world(const SuiteReport& rep, const std::string& name) {
   for (const auto& w : rep.worlds)
     if (w.name == name) return &w;
@@ -416,8 +419,7 @@ std::string table_markdown(const SuiteReport& rep) {
   } else {
     md += "- N/A odometry only fails before 40%: method odom not run\n";
   }
-  const auto asked = [&](const std::string& m) { return std::ranges::find(rep.methods, m) != rep.methods.end(); };
-  if (!asked("dallosto") && !asked("nourizadeh")) {
+  if (!asked_for(rep, "dallosto") && !asked_for(rep, "nourizadeh")) {
     md += "- N/A Dall'Osto and Nourizadeh reported side by side: methods dallosto and nourizadeh not run\n";
   } else {
     auto covered = [&](const std::string& m) {
@@ -519,14 +521,12 @@ std::string ablation_markdown(const SuiteReport& rep) {
   time_fails.erase(std::unique(time_fails.begin(), time_fails.end()), time_fails.end());
   md += frame_statistics_markdown(rep);
   md += "\n## Targets (the paper's claims)\n\n";
-  const bool has_count = std::find(rep.methods.begin(), rep.methods.end(), "event") != rep.methods.end();
-  const bool has_time = std::find(rep.methods.begin(), rep.methods.end(), "event-time") != rep.methods.end();
-  if (has_count)
+  if (asked_for(rep, "event"))
     md += fmt::format("- {} count windows succeed at every speed: {}/{} repeats\n", verdict(count_runs > 0 && count_ok == count_runs),
                       count_ok, count_runs);
   else
     md += "- N/A count windows succeed at every speed: method event not run\n";
-  if (has_time)
+  if (asked_for(rep, "event-time"))
     md += fmt::format("- {} time windows fail at least one speed other than the teach speed: {}\n", verdict(!time_fails.empty()),
                       time_fails.empty() ? std::string("no such failure") : "failed " + fmt::format("{}", fmt::join(time_fails, ", ")));
   else
