@@ -18,6 +18,7 @@
 #include "commands.hpp"
 #include "evtr/app/framing.hpp"
 #include "evtr/app/logs.hpp"
+#include "evtr/app/repeat_pipeline.hpp"
 #include "evtr/common/log.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/window.hpp"
@@ -35,11 +36,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Global localisation is retried at most this often (stream time): matching every node is the
-// expensive part, and frames come at up to kHz.
-constexpr TimeUs kGlobalRetryUs = 10'000;
-// How long global localisation may fail before the replay starts at node 0 anyway.
-constexpr TimeUs kGlobalTimeoutUs = 2'000'000;
 // Frames this close outside the odometry log are skipped (log sampling); further out is an error.
 constexpr TimeUs kOdometrySlackUs = 100'000;
 
@@ -56,13 +52,6 @@ const char* state_name(LocaliserState s) {
     case LocaliserState::finished: return "finished";
   }
   return "?";
-}
-
-std::vector<TrackSample> to_track(const std::vector<app::OdomSample>& log) {
-  std::vector<TrackSample> out;
-  out.reserve(log.size());
-  for (const auto& s : log) out.push_back({s.t_us, s.pose.x_m, s.pose.y_m});
-  return out;
 }
 
 // Writes `text` to path.partial and renames it into place.
@@ -88,18 +77,20 @@ double mean(const std::vector<double>& v) {
   return s / static_cast<double>(v.size());
 }
 
-// The replay itself: everything that needs the open inputs.
+// The replay driver: the recorded events, framed as the map was, go through the repeat pipeline
+// with the recorded odometry; the pipeline's commands are computed but drive nothing (the base
+// is the recording). Matches apply at once, at their frame's pose.
 class Replay {
  public:
   Replay(const EvalOptions& opt, const TopometricMap& map, const std::vector<app::OdomSample>& odom,
-         const std::vector<app::OdomSample>* gt, Matcher matcher, std::vector<PreparedTeach> teach, Localiser localiser)
-      : opt_(opt), map_(map), odom_(odom), gt_(gt), matcher_(std::move(matcher)), teach_(std::move(teach)),
-        loc_(std::move(localiser)) {}
+         const std::vector<app::OdomSample>* gt, app::RepeatPipeline pipe)
+      : opt_(opt), map_(map), odom_(odom), gt_(gt), pipe_(std::move(pipe)) {}
 
   // One frame from the framer.
   Result<void> on_frame(FrameView frame, TimeUs t_us) {
     ++frames_;
     if (first_frame_us_ < 0) first_frame_us_ = t_us;
+    const TimeUs dt_us = last_frame_us_ >= 0 ? t_us - last_frame_us_ : 0;
     last_frame_us_ = t_us;
     const auto pose = app::pose_at(odom_, t_us);
     if (!pose) {
@@ -113,13 +104,24 @@ class Replay {
       ++outside_;
       return {};
     }
-    switch (loc_.state()) {
-      case LocaliserState::idle: return global(frame, *pose, t_us);
-      case LocaliserState::lost: return relocalise(frame, *pose, t_us);
-      case LocaliserState::repeating: return track(frame, *pose, t_us);
-      case LocaliserState::finished: return {};
+    if (pipe_.state() == MissionState::idle)
+      if (auto ok = pipe_.start(*pose, t_us); !ok) return ok;
+    // The recording is the base: the command is not driven, but the pipeline's rules run on it
+    // (global localisation gives up after creeping localise_max_m, as in a live run; the replay
+    // then tries again from where the recording is).
+    (void)pipe_.command(OdometrySample{t_us, *pose, 0.0, 0.0}, t_us, to_seconds(dt_us));
+    if (pipe_.refused()) {
+      ++refusals_;
+      logger("repeat")->warn("global localisation at t = {:.2f} s: {}; trying again", to_seconds(t_us), pipe_.reason());
+      if (auto ok = pipe_.start(*pose, t_us); !ok) return ok;
     }
-    return {};
+    if (pipe_.state() == MissionState::lost)
+      if (auto ok = pipe_.resume(*pose, t_us); !ok) return ok;  // an operator who always resumes
+    switch (pipe_.state()) {
+      case MissionState::localising: return localise(frame, *pose, t_us);
+      case MissionState::repeating: return track(frame, *pose, t_us);
+      default: return {};
+    }
   }
 
   // Opens matches.csv.partial; rows are streamed so long recordings need no memory for them.
@@ -147,8 +149,12 @@ class Replay {
     fs::remove(csv_path_.string() + ".partial", ec);
   }
 
-  // No frame was matched before the events ended, or localisation never succeeded.
+  // Localisation started the repeat at least once.
   bool started() const { return start_node_.has_value(); }
+  // Why global localisation has not started the repeat (its last decision).
+  std::string not_started() const {
+    return pipe_.global_fix().frames > 0 ? pipe_.global_fix().describe() : std::string("no frame was scored");
+  }
 
   nlohmann::json summary(const std::optional<double>& xte_mean, const XteStats* xte) {
     using nlohmann::json;
@@ -166,9 +172,11 @@ class Replay {
            {"frames", frames_},
            {"frames_outside_odometry", outside_},
            {"duration_s", frames_ > 1 ? to_seconds(last_frame_us_ - first_frame_us_) : 0.0},
-           {"global_localisation", start_node_ ? (fallback_ ? "fallback_node_0" : "matched") : "none"},
+           {"global_localisation", start_node_ ? "matched" : "none"},
+           {"global_refusals", refusals_},
+           {"localisation", localisation_},
            {"start_node", start_node_ ? json(*start_node_) : json(nullptr)},
-           {"start_score", start_node_ && !fallback_ ? json(start_score_) : json(nullptr)},
+           {"start_score", start_node_ ? json(start_score_) : json(nullptr)},
            {"start_t_s", start_node_ ? json(to_seconds(start_us_)) : json(nullptr)},
            {"matched_frames", matched_},
            {"corrections", corrections_},
@@ -179,8 +187,8 @@ class Replay {
            {"match_latency_us_p50", p50},
            {"match_latency_us_p99", p99},
            {"lost_events", lost_events_},
-           {"goal_index_end", started() ? json(loc_.goal().index) : json(nullptr)},
-           {"final_state", state_name(loc_.state())}};
+           {"goal_index_end", started() ? json(pipe_.localiser().goal().index) : json(nullptr)},
+           {"final_state", state_name(pipe_.localiser().state())}};
     if (xte) {
       j["xte_mean_m"] = *xte_mean;
       j["xte_std_m"] = xte->std_m;
@@ -221,82 +229,31 @@ class Replay {
   std::uint64_t matched() const { return matched_; }
 
  private:
-  // Matches `frame` against `nodes`, in batches the matcher accepts; fills out_ and adds the time.
-  Result<void> match(FrameView frame, std::span<const std::uint32_t> nodes, bool timed) {
-    out_.clear();
-    const auto t0 = std::chrono::steady_clock::now();
-    const std::size_t batch = static_cast<std::size_t>(matcher_.config().max_candidates);
-    for (std::size_t from = 0; from < nodes.size(); from += batch) {
-      ptrs_.clear();
-      for (std::size_t i = from; i < std::min(nodes.size(), from + batch); ++i) ptrs_.push_back(&teach_[nodes[i]]);
-      if (auto ok = matcher_.match(frame, ptrs_, part_); !ok) return ok;
-      out_.insert(out_.end(), part_.begin(), part_.end());
+  Result<void> localise(FrameView frame, const Pose2& pose, TimeUs t_us) {
+    if (auto ok = pipe_.localise({frame, nullptr, t_us}, pose); !ok) return ok;
+    if (pipe_.repeating() && !start_node_) {
+      start_node_ = pipe_.start_node();
+      start_us_ = t_us;
+      start_score_ = pipe_.global_fix().score;
+      localisation_ = pipe_.localisation();
     }
-    if (timed)
-      latencies_us_.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-    return {};
-  }
-
-  void started_at(std::size_t node, TimeUs t_us, double score, bool fallback) {
-    start_node_ = node;
-    start_us_ = t_us;
-    start_score_ = score;
-    fallback_ = fallback;
-  }
-
-  Result<void> global(FrameView frame, const Pose2& pose, TimeUs t_us) {
-    if (first_global_us_ < 0) first_global_us_ = t_us;
-    if (last_global_us_ >= 0 && t_us - last_global_us_ < kGlobalRetryUs) return {};
-    last_global_us_ = t_us;
-    const auto cand = loc_.global_candidates();
-    const std::vector<std::uint32_t> nodes(cand.begin(), cand.end());
-    if (auto ok = match(frame, nodes, false); !ok) return ok;
-    double best = 0.0;
-    for (const auto& m : out_) best = std::max(best, m.score);
-    if (auto node = loc_.localise(nodes, out_, pose, t_us)) {
-      started_at(*node, t_us, best, false);
-      return {};
-    }
-    if (t_us - first_global_us_ >= kGlobalTimeoutUs) {
-      logger("repeat")->warn(
-          "global localisation: best score {:.3f} stayed below repeat.global_min_score {:.3f} for {:.1f} s; "
-          "starting at node 0",
-          best, loc_.config().global_min_score, to_seconds(kGlobalTimeoutUs));
-      const std::uint32_t zero = 0;
-      CandidateMatch forced;
-      forced.score = std::max(1.0, loc_.config().global_min_score);
-      if (auto node = loc_.localise({&zero, 1}, {&forced, 1}, pose, t_us); !node) return std::unexpected(node.error());
-      started_at(0, t_us, best, true);
-    }
-    return {};
-  }
-
-  Result<void> relocalise(FrameView frame, const Pose2& pose, TimeUs t_us) {
-    if (last_global_us_ >= 0 && t_us - last_global_us_ < kGlobalRetryUs) return {};
-    last_global_us_ = t_us;
-    const auto cand = loc_.relocalise_candidates();
-    const std::vector<std::uint32_t> nodes(cand.begin(), cand.end());
-    if (auto ok = match(frame, nodes, false); !ok) return ok;
-    (void)loc_.localise(nodes, out_, pose, t_us);  // stays lost below the threshold: retried later
     return {};
   }
 
   Result<void> track(FrameView frame, const Pose2& pose, TimeUs t_us) {
-    const std::size_t goal = loc_.goal().index;
-    const auto window = loc_.window();
+    const auto window = pipe_.window();
     win_.assign(window.begin(), window.end());
-    if (auto ok = match(frame, win_, true); !ok) return ok;
-    LocaliserState s = loc_.update(pose, t_us, out_);
-    const Correction c = loc_.last_correction();
-    s = open_loop_advance(pose);
+    const auto t0 = std::chrono::steady_clock::now();
+    if (auto ok = pipe_.matcher().match({frame, nullptr, t_us}, win_, out_); !ok) return ok;
+    latencies_us_.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    const app::AppliedMatch a = pipe_.apply(win_, out_, pose, t_us);
+    const Correction& c = a.correction;
+    pipe_.advance_passed(pose);
     ++matched_;
     if (first_matched_us_ < 0) first_matched_us_ = t_us;
     last_matched_us_ = t_us;
     if (c.applied) ++corrections_;
-    if (s == LocaliserState::lost) {
-      ++lost_events_;
-      last_global_us_ = -1;
-    }
+    if (pipe_.state() == MissionState::lost) ++lost_events_;
     double best = 0.0;
     std::uint32_t best_node = win_.empty() ? 0 : win_[0];
     for (std::size_t i = 0; i < out_.size(); ++i)
@@ -307,7 +264,7 @@ class Replay {
     scores_.push_back(best);
     fmt::memory_buffer row;
     fmt::format_to(std::back_inserter(row), "{},{:.4f},{:.4f},{:.5f},{},{},{:.4f},{:.5f},{:.4f},{:.4f},{},", t_us,
-                   pose.x_m, pose.y_m, pose.yaw_rad, goal, best_node, best, c.dtheta_rad, c.drho, c.u,
+                   pose.x_m, pose.y_m, pose.yaw_rad, a.goal, best_node, best, c.dtheta_rad, c.drho, c.u,
                    c.applied ? 1 : 0);
     for (std::size_t i = 0; i < out_.size(); ++i)
       fmt::format_to(std::back_inserter(row), "{}{}:{}:{:.4f}", i ? ";" : "", win_[i], out_[i].offset_px, out_[i].score);
@@ -316,61 +273,29 @@ class Replay {
     if (gt_ && node_index_) {
       if (const auto truth = app::pose_at(*gt_, t_us)) {
         const auto hit = node_index_->nearest({truth->x_m, truth->y_m});
-        goal_errors_.push_back(std::abs(static_cast<double>(goal) - static_cast<double>(hit.index)));
+        goal_errors_.push_back(std::abs(static_cast<double>(a.goal) - static_cast<double>(hit.index)));
       }
     }
     return {};
-  }
-
-  // Nothing steers the recorded robot to its goal, so update()'s "reached" (within the lookahead
-  // and with the goal's heading) may never hold although the robot drives on along the route: the
-  // goal also counts as reached once the robot has passed it along the segment from the previous
-  // goal (heading and lateral offset ignored), and a turning goal once the robot has turned more
-  // than half way to it.
-  LocaliserState open_loop_advance(const Pose2& base) noexcept {
-    const LocaliserConfig& cfg = loc_.config();
-    for (std::size_t i = 0; i < loc_.nodes().size() && loc_.state() == LocaliserState::repeating; ++i) {
-      const Goal& g = loc_.goal();
-      const Pose2& a = loc_.previous_goal();
-      const Eigen::Vector2d seg = g.T_odom_goal.t() - a.t();
-      const double length_m = seg.norm();
-      bool passed = false;
-      if (loc_.nodes()[g.index].kind != NodeKind::turning && length_m > 1e-6) {
-        const double along_m = seg.dot(base.t() - a.t()) / length_m;
-        const double radius_m = g.stop ? cfg.turning_tolerance_m : cfg.lookahead_fraction * cfg.goal_spacing_m;
-        passed = along_m >= length_m - radius_m;
-      } else {
-        passed = std::abs(wrap_angle(base.yaw_rad - g.T_odom_goal.yaw_rad)) <
-                 std::abs(wrap_angle(base.yaw_rad - a.yaw_rad));
-      }
-      if (!passed) break;
-      const std::size_t before = g.index;
-      loc_.advance(g.T_odom_goal);  // at the goal itself: the chain moves on by one goal
-      if (loc_.state() == LocaliserState::repeating && loc_.goal().index == before) break;
-    }
-    return loc_.state();
   }
 
   const EvalOptions& opt_;
   const TopometricMap& map_;
   const std::vector<app::OdomSample>& odom_;
   const std::vector<app::OdomSample>* gt_;
-  Matcher matcher_;
-  std::vector<PreparedTeach> teach_;
-  Localiser loc_;
+  app::RepeatPipeline pipe_;
   std::optional<NearestPointIndex> node_index_;
   std::ofstream csv_;
   fs::path csv_path_;
-  std::vector<const PreparedTeach*> ptrs_;
-  std::vector<CandidateMatch> out_, part_;
+  std::vector<CandidateMatch> out_;
   std::vector<std::uint32_t> win_;
   std::vector<double> latencies_us_, scores_, goal_errors_;
-  std::uint64_t frames_ = 0, outside_ = 0, matched_ = 0, corrections_ = 0, lost_events_ = 0;
+  std::uint64_t frames_ = 0, outside_ = 0, matched_ = 0, corrections_ = 0, lost_events_ = 0, refusals_ = 0;
   TimeUs first_frame_us_ = -1, last_frame_us_ = -1, first_matched_us_ = -1, last_matched_us_ = -1;
-  TimeUs first_global_us_ = -1, last_global_us_ = -1, start_us_ = 0;
+  TimeUs start_us_ = 0;
   std::optional<std::size_t> start_node_;
   double start_score_ = 0.0;
-  bool fallback_ = false;
+  std::string localisation_;
 };
 
 int run_eval(const EvalOptions& opt, const GlobalOptions& global) {
@@ -432,27 +357,19 @@ int run_eval(const EvalOptions& opt, const GlobalOptions& global) {
                                binning->frame().width, binning->frame().height, p.frame.width, p.frame.height)});
 
   // Matching uses the map's settings (what its frames were made for); the rest comes from config.
-  MatchConfig mc = c.match_config();
-  mc.compress = p.compress;
-  mc.values = p.values;
-  mc.fov_rad = p.fov_rad;
-  mc.max_candidates = std::max({mc.max_candidates, 2 * c.repeat.search_half_width + 1});
-  auto matcher = Matcher::make(mc, p.frame.width, p.frame.height);
-  if (!matcher) return report({matcher.error().code, opt.map + ": " + matcher.error().message});
-  std::vector<PreparedTeach> teach;
-  teach.reserve(map->frames.size());
-  for (const auto& f : map->frames) {
-    auto prepared = matcher->prepare(f.view());
-    if (!prepared) return report({prepared.error().code, opt.map + ": " + prepared.error().message});
-    teach.push_back(std::move(*prepared));
-  }
-  auto localiser = Localiser::make(map->nodes, c.localiser_config(p.delta_d_m, false));
-  if (!localiser) return report(localiser.error());
+  // The method is event VT&R with the map's own window kind.
+  app::RepeatPipelineOptions po;
+  po.method = p.window == FrameWindow::count ? app::RepeatMethod::event : app::RepeatMethod::event_time;
+  po.speed_mps = std::min(c.control.speed_mps, c.control.limits.v_max_mps);
+  app::MethodFrames frames;
+  frames.events = map->frames;
+  auto pipe = app::RepeatPipeline::make(*map, frames, c, po);
+  if (!pipe) return report({pipe.error().code, opt.map + ": " + pipe.error().message});
 
   fs::create_directories(out, ec);
   if (ec) return report({ErrorCode::io, fmt::format("{}: cannot create: {}", opt.out, ec.message())});
 
-  Replay replay(opt, *map, *odom, gt ? &*gt : nullptr, std::move(*matcher), std::move(teach), std::move(*localiser));
+  Replay replay(opt, *map, *odom, gt ? &*gt : nullptr, std::move(*pipe));
   if (teach_gt)
     if (auto ok = replay.set_teach_nodes(*teach_gt); !ok) return report(ok.error());
   if (auto ok = replay.open_csv(out / "matches.csv"); !ok) return report(ok.error());
@@ -481,7 +398,8 @@ int run_eval(const EvalOptions& opt, const GlobalOptions& global) {
                fmt::format("{}: no frame: fewer events than the map's window needs ({} events)", opt.events,
                            src.stats().events));
   if (ran && !replay.started())
-    ran = fail(ErrorCode::invalid_argument, fmt::format("{}: no frame within the odometry's time span", opt.events));
+    ran = fail(ErrorCode::invalid_argument,
+               fmt::format("{}: global localisation never started the repeat: {}", opt.events, replay.not_started()));
   if (!ran) {
     replay.discard_csv();
     return report(ran.error());
@@ -491,7 +409,7 @@ int run_eval(const EvalOptions& opt, const GlobalOptions& global) {
   std::optional<double> xte_mean;
   XteStats xte;
   if (gt) {
-    const auto teach_track = to_track(*teach_gt), repeat_track = to_track(*gt);
+    const auto teach_track = app::to_track(*teach_gt), repeat_track = app::to_track(*gt);
     auto samples = cross_track_errors(teach_track, repeat_track);
     if (!samples) return report({samples.error().code, opt.gt + ": " + samples.error().message});
     xte = xte_stats(*samples);
@@ -504,12 +422,11 @@ int run_eval(const EvalOptions& opt, const GlobalOptions& global) {
   std::string text = fmt::format(
       "{}: replayed {} frames ({:.1f} s) of {} against {} ({} nodes). ", opt.out, j["frames"].get<std::uint64_t>(),
       j["duration_s"].get<double>(), opt.events, opt.map, map->nodes.size());
-  if (j["global_localisation"] == "matched")
-    text += fmt::format("Global localisation found node {} (score {:.3f}) at {:.2f} s. ", j["start_node"].get<std::size_t>(),
-                        j["start_score"].get<double>(), j["start_t_s"].get<double>());
-  else
-    text += fmt::format("Global localisation failed for {:.0f} s; started at node 0 at {:.2f} s. ",
-                        to_seconds(kGlobalTimeoutUs), j["start_t_s"].get<double>());
+  text += fmt::format("Global localisation found node {} (mean score {:.3f}) at {:.2f} s", j["start_node"].get<std::size_t>(),
+                      j["start_score"].get<double>(), j["start_t_s"].get<double>());
+  if (j["global_refusals"].get<std::uint64_t>() > 0)
+    text += fmt::format(" after {} refusals", j["global_refusals"].get<std::uint64_t>());
+  text += ". ";
   text += fmt::format(
       "{} frames matched, {} corrections applied ({:.0f}% of matched frames, {:.1f} Hz); best score mean {:.3f}, "
       "median {:.3f}; match latency p50 {:.0f} us, p99 {:.0f} us. The goal chain ended at node {} of {} ({}",

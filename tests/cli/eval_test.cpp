@@ -94,7 +94,11 @@ TEST_F(EvalCli, ReplaysTheRepeatAgainstTheMap) {
   EXPECT_GT(j["matched_frames"].get<int>(), j["frames"].get<int>() / 2);
   EXPECT_LE(j["matched_frames"].get<int>(), j["frames"].get<int>());
   EXPECT_EQ(j["global_localisation"], "matched");
-  EXPECT_LE(j["start_node"].get<int>(), 1);
+  EXPECT_EQ(j["global_refusals"], 0);
+  // The same rules as sim repeat: it decides after 0.3 m of driving (1.5 nodes), at the node the
+  // robot has reached by then.
+  EXPECT_LE(j["start_node"].get<int>(), 2);
+  EXPECT_NE(j["localisation"].get<std::string>().find("started"), std::string::npos) << j["localisation"];
   EXPECT_GT(j["corrections"].get<int>(), 0);
   EXPECT_NEAR(j["correction_fraction"].get<double>(),
               j["corrections"].get<double>() / j["matched_frames"].get<double>(), 1e-9);

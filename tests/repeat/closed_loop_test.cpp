@@ -25,13 +25,7 @@ double worst_cross_track(double g_scale) {
   EXPECT_TRUE(made);
   Localiser& l = *made;
   Pose2 truth, odom;
-  {
-    const auto cand = l.global_candidates();
-    const std::vector<std::uint32_t> all(cand.begin(), cand.end());
-    std::vector<CandidateMatch> m(all.size());
-    m[0].score = 0.9;
-    EXPECT_TRUE(l.localise(all, m, odom, 0));
-  }
+  EXPECT_TRUE(l.start(0, odom, 0));
   PolarController polar({}, {});
   const double dt = 0.005, bias_radps = 0.02, depth_m = 3.0;  // frames at 200 Hz
   double worst = 0.0;

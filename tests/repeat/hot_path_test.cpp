@@ -17,13 +17,7 @@ TEST(HotPath, LocaliserAndControllersDoNotAllocate) {
   auto made = Localiser::make(nodes, LocaliserConfig{});
   ASSERT_TRUE(made);
   Localiser& l = *made;
-  {
-    const auto cand = l.global_candidates();
-    const std::vector<std::uint32_t> all(cand.begin(), cand.end());
-    std::vector<CandidateMatch> m(all.size());
-    m[10].score = 0.9;
-    ASSERT_TRUE(l.localise(all, m, {2.0, 0.0, 0.0}, 0));
-  }
+  ASSERT_TRUE(l.start(10, {2.0, 0.0, 0.0}, 0));
   std::vector<CandidateMatch> matches(9);
   for (std::size_t i = 0; i < matches.size(); ++i) {
     matches[i].score = 0.2 + 0.05 * static_cast<double>(i);

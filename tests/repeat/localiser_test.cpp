@@ -43,15 +43,10 @@ Localiser make(std::vector<MapNode> nodes, const LocaliserConfig& c = test_confi
   return std::move(*l);
 }
 
-// Starts the localiser at `node` by global localisation with a clear best score there.
+// Starts the localiser at `node` (where global localisation found the robot).
 void start_at(Localiser& l, std::size_t node, const Pose2& pose, TimeUs t_us = 0) {
-  const auto cand = l.global_candidates();
-  std::vector<CandidateMatch> m(cand.size());
-  for (std::size_t i = 0; i < m.size(); ++i) m[i].score = cand[i] == node ? 0.9 : 0.2;
-  const std::vector<std::uint32_t> copy(cand.begin(), cand.end());
-  auto r = l.localise(copy, m, pose, t_us);
+  auto r = l.start(node, pose, t_us);
   ASSERT_TRUE(r.has_value()) << r.error().message;
-  EXPECT_EQ(*r, node);
 }
 
 // Matches for the current window: score and theta per node, defaults elsewhere.
@@ -385,26 +380,15 @@ TEST(Localiser, TurningGoalsAreReachedAtThePose) {
   EXPECT_FALSE(l.goal().stop);
 }
 
-TEST(Localiser, GlobalLocalisationPicksTheBestAndRefusesBelowThreshold) {
+TEST(Localiser, StartRefusesANodeOutsideTheMap) {
   Localiser l = make(straight(10));
-  const auto cand = l.global_candidates();
-  ASSERT_EQ(cand.size(), 10u);
-  const std::vector<std::uint32_t> all(cand.begin(), cand.end());
-  std::vector<CandidateMatch> m(10, cm(0.1));
-  m[3] = cm(0.25);
-  m[7] = cm(0.29);
-  auto refused = l.localise(all, m, {}, 0);
-  ASSERT_FALSE(refused.has_value());
-  EXPECT_EQ(refused.error().code, ErrorCode::state);
-  EXPECT_NE(refused.error().message.find("node 7"), std::string::npos) << refused.error().message;
+  auto bad = l.start(10, {}, 0);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().message.find("node 10"), std::string::npos) << bad.error().message;
   EXPECT_EQ(l.state(), LocaliserState::idle);
-  m[3] = cm(0.61);
-  auto ok = l.localise(all, m, {}, 0);
-  ASSERT_TRUE(ok.has_value());
-  EXPECT_EQ(*ok, 3u);
+  ASSERT_TRUE(l.start(3, {}, 0));
   EXPECT_EQ(l.state(), LocaliserState::repeating);
   EXPECT_EQ(l.goal().index, 4u);
-  EXPECT_FALSE(l.localise(all, std::vector<CandidateMatch>(3), {}, 0).has_value());  // size mismatch
 }
 
 TEST(Localiser, LostAfterTheDistanceAndResumeInAWindow) {
@@ -432,12 +416,9 @@ TEST(Localiser, LostAfterTheDistanceAndResumeInAWindow) {
   ASSERT_EQ(cand.size(), 41u);
   EXPECT_EQ(cand.front(), k - 20);
   EXPECT_EQ(cand.back(), k + 20);
-  const std::vector<std::uint32_t> win(cand.begin(), cand.end());
-  std::vector<CandidateMatch> m(win.size(), cm(0.1));
-  m[25] = cm(0.7);
-  auto r = l.localise(win, m, {x, 0.0, 0.0}, 2'200'000);
-  ASSERT_TRUE(r.has_value());
-  EXPECT_EQ(*r, k + 5);
+  // Global localisation over that window found the robot at node k + 5.
+  ASSERT_TRUE(l.start(cand[25], {x, 0.0, 0.0}, 2'200'000));
+  EXPECT_EQ(l.goal().index, k + 6);
   EXPECT_EQ(l.state(), LocaliserState::repeating);
 }
 

@@ -13,7 +13,9 @@ namespace evtr::app {
 
 namespace fs = std::filesystem;
 
-Result<std::vector<OdomSample>> read_odometry(const fs::path& path) {
+PoseColumns trajectory_truth_columns() { return {"t_us", "gt_x_m", "gt_y_m", "gt_yaw_rad"}; }
+
+Result<std::vector<OdomSample>> read_odometry(const fs::path& path, const PoseColumns& columns) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return fail(ErrorCode::not_found, path.string() + ": cannot open odometry log");
   auto split = [](const std::string& line) {
@@ -30,14 +32,14 @@ Result<std::vector<OdomSample>> read_odometry(const fs::path& path) {
   if (!std::getline(in, line)) return fail(ErrorCode::format, path.string() + ":1: empty odometry log");
   const auto header = split(line);
   int col[4] = {-1, -1, -1, -1};
-  const char* names[4] = {"t_us", "x_m", "y_m", "yaw_rad"};
+  const std::string names[4] = {columns.t, columns.x, columns.y, columns.yaw};
   for (std::size_t i = 0; i < header.size(); ++i)
     for (int k = 0; k < 4; ++k)
       if (header[i] == names[k]) col[k] = static_cast<int>(i);
   for (int k = 0; k < 4; ++k)
     if (col[k] < 0)
-      return fail(ErrorCode::format, fmt::format("{}:1: the header has no column '{}' (needs t_us, x_m, y_m, yaw_rad)",
-                                                 path.string(), names[k]));
+      return fail(ErrorCode::format, fmt::format("{}:1: the header has no column '{}' (needs {}, {}, {}, {})",
+                                                 path.string(), names[k], names[0], names[1], names[2], names[3]));
   std::vector<OdomSample> out;
   int line_no = 1;
   while (std::getline(in, line)) {
@@ -65,6 +67,30 @@ Result<std::vector<OdomSample>> read_odometry(const fs::path& path) {
   }
   if (out.empty()) return fail(ErrorCode::format, path.string() + ": no odometry samples");
   return out;
+}
+
+std::vector<TrackSample> to_track(std::span<const OdomSample> log) {
+  std::vector<TrackSample> out;
+  out.reserve(log.size());
+  for (const auto& s : log) out.push_back({s.t_us, s.pose.x_m, s.pose.y_m});
+  return out;
+}
+
+Result<std::vector<TrackSample>> read_track(const fs::path& path, const PoseColumns& columns) {
+  auto log = read_odometry(path, columns);
+  if (!log) return std::unexpected(log.error());
+  return to_track(*log);
+}
+
+Eigen::Vector2d position_at(std::span<const TrackSample> track, TimeUs t_us) {
+  if (track.empty()) return {0.0, 0.0};
+  auto it = std::lower_bound(track.begin(), track.end(), t_us, [](const TrackSample& s, TimeUs t) { return s.t_us < t; });
+  if (it == track.begin()) return {track.front().x_m, track.front().y_m};
+  if (it == track.end()) return {track.back().x_m, track.back().y_m};
+  const TrackSample& b = *it;
+  const TrackSample& a = *(it - 1);
+  const double f = b.t_us > a.t_us ? static_cast<double>(t_us - a.t_us) / static_cast<double>(b.t_us - a.t_us) : 1.0;
+  return {a.x_m + f * (b.x_m - a.x_m), a.y_m + f * (b.y_m - a.y_m)};
 }
 
 std::optional<Pose2> pose_at(const std::vector<OdomSample>& log, TimeUs t_us) {

@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "evtr/app/logs.hpp"
 #include "evtr/app/plots.hpp"
 #include "evtr/app/run_plots.hpp"
 #include "evtr/metrics/summary.hpp"
@@ -118,30 +119,6 @@ Result<std::string> read_text(const fs::path& path) {
   return s.str();
 }
 
-// t_us,x_m,y_m,... (groundtruth.csv) or trajectory.csv's t_us and gt_x_m, gt_y_m columns.
-Result<std::vector<TrackSample>> read_track_columns(const fs::path& path, std::size_t x_col) {
-  std::ifstream in(path);
-  if (!in) return fail(ErrorCode::not_found, path.string() + ": cannot open");
-  std::string line;
-  std::getline(in, line);
-  std::vector<TrackSample> out;
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    std::vector<double> cols;
-    const char* p = line.c_str();
-    for (std::size_t c = 0; c <= x_col + 1; ++c) {
-      char* end = nullptr;
-      cols.push_back(std::strtod(p, &end));
-      if (end == p) return fail(ErrorCode::format, path.string() + ": malformed line");
-      p = end;
-      if (*p == ',') ++p;
-      else if (c < x_col + 1) return fail(ErrorCode::format, path.string() + ": too few columns");
-    }
-    out.push_back({static_cast<TimeUs>(cols[0]), cols[x_col], cols[x_col + 1]});
-  }
-  return out;
-}
-
 // What the plots need of a run, small enough to keep for every run of the suite.
 std::shared_ptr<SimRepeatResult> slim_copy(const SimRepeatResult& r) {
   auto s = std::make_shared<SimRepeatResult>();
@@ -160,7 +137,7 @@ std::shared_ptr<SimRepeatResult> slim_copy(const SimRepeatResult& r) {
 
 // The plot data of a run written earlier: its trajectory.csv against the teach's ground truth.
 std::shared_ptr<SimRepeatResult> slim_from_disk(const fs::path& dir, const SuiteRun& run, const std::vector<TrackSample>& teach) {
-  auto track = read_track_columns(dir / "trajectory.csv", 4);
+  auto track = read_track(dir / "trajectory.csv", trajectory_truth_columns());
   if (!track || track->empty() || teach.size() < 2) return nullptr;
   SimRepeatResult r;
   r.method = run.method;
@@ -838,7 +815,7 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
     }
     // A map whose runs are all reused is only read for its ground truth.
     if (all_reused && fs::exists(dir / "map.yaml", ec)) {
-      if (auto truth = read_track_columns(dir / "groundtruth.csv", 1); truth && truth->size() >= 2) {
+      if (auto truth = read_track(dir / "groundtruth.csv"); truth && truth->size() >= 2) {
         m.truth = std::move(*truth);
         m.reused = true;
       }

@@ -113,7 +113,8 @@ struct FastCorrelator::Impl {
   float* zre() noexcept { return spectrum.data(); }
   float* zim() noexcept { return spectrum.data() + spectrum_half(); }
 
-  Impl(int width, int height, int max_s) : w(width), h(height), max_candidates(max_s) {
+  Impl(int width, int height, int max_s, bool measure) : w(width), h(height), max_candidates(max_s) {
+    const unsigned effort = measure ? FFTW_MEASURE : FFTW_ESTIMATE;
     detail::check_size("FastCorrelator", w, h, max_candidates);
     pairs = (h + 1) / 2;
     length = detail::fast_fft_length(detail::min_padded_length(w));
@@ -129,12 +130,12 @@ struct FastCorrelator::Impl {
       fftwf_iodim dim{length, 1, 1};
       fftwf_iodim rows{pairs, length, static_cast<int>(stride)};
       forward = detail::FftwPlan(fftwf_plan_guru_split_dft(1, &dim, 1, &rows, in.data(), in.data() + in_half(), zre(),
-                                                           zim(), FFTW_MEASURE | FFTW_PRESERVE_INPUT));
+                                                           zim(), effort | FFTW_PRESERVE_INPUT));
       // The split interface only transforms forwards; swapping re and im of input and output
       // gives the backward transform.
       const auto l = static_cast<std::size_t>(length);
       inverse = detail::FftwPlan(fftwf_plan_guru_split_dft(1, &dim, 0, nullptr, acc_im(0), acc_re(0),
-                                                           result.data() + l, result.data(), FFTW_MEASURE));
+                                                           result.data() + l, result.data(), effort));
     }
     if (!forward || !inverse) throw std::runtime_error("FastCorrelator: FFTW could not plan");
     // Measuring scribbles on the arrays: the padding columns, rows and bins must be zero.
@@ -177,8 +178,8 @@ struct FastCorrelator::Impl {
   }
 };
 
-FastCorrelator::FastCorrelator(int width, int height, int max_candidates)
-    : impl_(std::make_unique<Impl>(width, height, max_candidates)) {}
+FastCorrelator::FastCorrelator(int width, int height, int max_candidates, bool measure_plans)
+    : impl_(std::make_unique<Impl>(width, height, max_candidates, measure_plans)) {}
 
 FastCorrelator::~FastCorrelator() = default;
 

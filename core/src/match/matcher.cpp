@@ -89,7 +89,7 @@ Result<Matcher> Matcher::make(const MatchConfig& config, int frame_width, int fr
   // failure of make(), not an exception for the caller.
   try {
     switch (config.method) {
-      case CorrelationMethod::fast: impl->fast.emplace(cw, h, s); break;
+      case CorrelationMethod::fast: impl->fast.emplace(cw, h, s, config.measure_plans); break;
       case CorrelationMethod::reference: impl->reference.emplace(cw, h); break;
       case CorrelationMethod::concatenated: impl->concatenated.emplace(cw, h, s); break;
       case CorrelationMethod::naive: break;

@@ -173,34 +173,9 @@ void Localiser::fill_around(std::vector<std::uint32_t>& out, std::size_t center,
   }
 }
 
-std::span<const std::uint32_t> Localiser::global_candidates() noexcept {
-  candidates_.clear();
-  for (std::size_t j = 0; j < nodes_.size(); ++j) candidates_.push_back(static_cast<std::uint32_t>(j));
-  return {candidates_.data(), candidates_.size()};
-}
-
 std::span<const std::uint32_t> Localiser::relocalise_candidates() noexcept {
   fill_around(candidates_, goal_.index, config_.relocalise_half_width);
   return {candidates_.data(), candidates_.size()};
-}
-
-Result<std::size_t> Localiser::localise(std::span<const std::uint32_t> candidates,
-                                        std::span<const CandidateMatch> matches, const Pose2& T_odom_base,
-                                        TimeUs t_us) {
-  if (candidates.empty() || candidates.size() != matches.size())
-    return fail(ErrorCode::invalid_argument,
-                fmt::format("localise: {} candidates but {} matches", candidates.size(), matches.size()));
-  std::size_t best = 0;
-  for (std::size_t i = 0; i < matches.size(); ++i) {
-    if (candidates[i] >= nodes_.size())
-      return fail(ErrorCode::invalid_argument, fmt::format("localise: node {} is not in the map", candidates[i]));
-    if (matches[i].score > matches[best].score) best = i;
-  }
-  if (!(matches[best].score >= config_.global_min_score))
-    return fail(ErrorCode::state, fmt::format("localise: best score {:.3f} (node {}) is below global_min_score {:.3f}",
-                                              matches[best].score, candidates[best], config_.global_min_score));
-  start_at(candidates[best], T_odom_base, t_us);
-  return static_cast<std::size_t>(candidates[best]);
 }
 
 Result<void> Localiser::start(std::size_t node, const Pose2& T_odom_base, TimeUs t_us) {

@@ -106,7 +106,7 @@ class FastCorrelator {
  public:
   /// Plans for frames of this size and up to `max_candidates` candidates per match (tens of
   /// milliseconds). Throws as ReferenceCorrelator's.
-  FastCorrelator(int width, int height, int max_candidates = 64);
+  FastCorrelator(int width, int height, int max_candidates = 64, bool measure_plans = true);
   ~FastCorrelator();
   FastCorrelator(const FastCorrelator&) = delete;
   FastCorrelator& operator=(const FastCorrelator&) = delete;

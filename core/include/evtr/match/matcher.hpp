@@ -23,6 +23,11 @@ struct MatchConfig {
   bool subpixel = false;                     ///< theta from the sub-pixel offset instead of the integer one
   CorrelationMethod method = CorrelationMethod::fast;  ///< implementation
   int max_candidates = 64;                   ///< most candidates per match (2s+1 for the localiser)
+  /// The fast method's FFTW plans by timing (FFTW_MEASURE: the fastest, but which plan wins may
+  /// differ from run to run, and with it the last bits of every score); false plans without
+  /// timing (FFTW_ESTIMATE: the same plan and bit-identical results on every run, for
+  /// deterministic simulator runs).
+  bool measure_plans = true;
 };
 
 /// The match of the repeat frame against one candidate.

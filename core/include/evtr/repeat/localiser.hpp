@@ -38,7 +38,7 @@ struct LocaliserConfig {
   double min_score = 0.1;               ///< no correction when the best normalised score is lower
   AlongPathThreshold threshold_on = AlongPathThreshold::score;  ///< what rho_bar applies to
   double rho_bar = 0.1;                 ///< noise threshold of the along-path weights (Eq. 8)
-  double global_min_score = 0.3;        ///< global localisation refuses below this best score
+  double global_min_score = 0.3;        ///< global localisation refuses below this best score (GlobalLocaliser)
   int relocalise_half_width = 20;       ///< nodes searched on either side when resuming from Lost
   double lost_score = 0.08;             ///< below this best score the robot may be lost ...
   double lost_distance_m = 1.0;         ///< ... once it has travelled this far without a better one
@@ -86,18 +86,13 @@ class Localiser {
   /// A localiser over the map's nodes (route order; copied). Errors on an empty map or bad config.
   static Result<Localiser> make(std::vector<MapNode> nodes, const LocaliserConfig& config);
 
-  /// Nodes to match for global localisation at start: all of them.
-  std::span<const std::uint32_t> global_candidates() noexcept;
-  /// Starts (or resumes) at `node` without matching: the robot is known to be there (the
-  /// odometry-only baseline, or an operator's choice). Errors for a node not in the map.
+  /// Starts (or resumes) at `node`: the robot is known to be there (global localisation found it,
+  /// the odometry-only baseline starts at node 0, or an operator chose it). Errors for a node not
+  /// in the map.
   Result<void> start(std::size_t node, const Pose2& T_odom_base, TimeUs t_us);
-  /// Nodes to match when resuming from Lost: a wider window around the last goal.
+  /// Nodes to match when resuming from Lost: a wider window around the last goal (global
+  /// localisation over them finds where to start() again).
   std::span<const std::uint32_t> relocalise_candidates() noexcept;
-  /// Starts (or resumes) at the best of `matches`, which belong to `candidates` (the span the last
-  /// global_candidates() / relocalise_candidates() returned). Errors below global_min_score,
-  /// leaving the state unchanged.
-  Result<std::size_t> localise(std::span<const std::uint32_t> candidates, std::span<const CandidateMatch> matches,
-                               const Pose2& T_odom_base, TimeUs t_us);
 
   /// Nodes to match for the current frame: [k - s, k + s] clamped to the map (wrapped if circular).
   std::span<const std::uint32_t> window() const noexcept { return {window_.data(), window_.size()}; }

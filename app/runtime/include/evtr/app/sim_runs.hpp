@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "evtr/app/config.hpp"
+#include "evtr/app/repeat_matcher.hpp"
 #include "evtr/common/pose.hpp"
 #include "evtr/common/result.hpp"
 #include "evtr/hw/sim/simulator.hpp"
@@ -55,22 +56,6 @@ struct SimTeachSummary {
 Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config, const SimTeachOptions& options,
                                   const std::filesystem::path& dir, const RunProgress& progress = {});
 
-/// The repeat methods of the evaluation (docs/repeat.md, docs/baselines.md).
-enum class RepeatMethod : std::uint8_t {
-  event,       ///< event VT&R: count windows, FFT matcher, SMC (the paper's system)
-  event_time,  ///< the same with fixed-time windows (the ablation)
-  odom,        ///< odometry only: the goal chain and the SMC without corrections
-  dallosto,    ///< Dall'Osto et al.: patch-normalised grayscale, NCC, polar controller
-  nourizadeh,  ///< Nourizadeh et al.: the same matcher with the SMC
-};
-
-/// "event", "event-time", "odom", "dallosto", "nourizadeh".
-const char* method_name(RepeatMethod method) noexcept;
-/// Parses a method name.
-Result<RepeatMethod> parse_method(const std::string& name);
-/// Every method, in table order.
-std::vector<RepeatMethod> all_methods();
-
 /// How the matcher's compute time enters virtual time.
 struct LatencyModel {
   bool measured = true;        ///< true: each match takes as long in virtual time as it took to compute
@@ -92,7 +77,6 @@ struct SimRepeatOptions {
   double localise_max_m = 2.0;     ///< give up localising after creeping this far
   double localise_step_m = 0.02;   ///< match one frame per this much creeping
   double global_margin = 0.02;     ///< the best hypothesis must beat every one more than 3 nodes away by this mean score
-  bool keep_curves = false;        ///< keep the correlation curves of the last match (for snapshots)
   std::optional<double> odom_scale;  ///< overrides sim::RobotConfig::odom_scale (odometry scale error; default 1)
   double off_route_m = 1.0;        ///< fail ("off_route") once the robot is this far from the taught path (0: never)
 };

@@ -1,0 +1,154 @@
+#pragma once
+/// The repeat pipeline (DESIGN.md section 4, docs/runtime.md): one object per repeat that owns the
+/// method's matcher, the localiser, global localisation, the controller and the mission, for every
+/// method (event, event-time, odom, dallosto, nourizadeh) and every driver (stepped, replay, live).
+/// It takes frames, matches (with the time the driver measured they completed), odometry and
+/// commands, and returns velocity commands. It never sleeps, reads a clock or touches a file;
+/// ground-truth checks (collision, off_route, XTE) are the driver's observer, outside it.
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "evtr/app/config.hpp"
+#include "evtr/app/repeat_matcher.hpp"
+#include "evtr/common/pose.hpp"
+#include "evtr/common/result.hpp"
+#include "evtr/control/polar_controller.hpp"
+#include "evtr/control/robot_base.hpp"
+#include "evtr/control/sliding_mode_controller.hpp"
+#include "evtr/map/map_store.hpp"
+#include "evtr/repeat/global_localiser.hpp"
+#include "evtr/repeat/localiser.hpp"
+#include "evtr/repeat/mission.hpp"
+
+namespace evtr::app {
+
+/// How a repeat starts and localises (the CLI's --no-global, --localise-* flags).
+struct RepeatPipelineOptions {
+  RepeatMethod method = RepeatMethod::event;  ///< what repeats
+  double speed_mps = 0.5;             ///< repeat speed (> 0, at most the velocity limit)
+  bool global_localisation = true;    ///< localise against every node at the start (off: start at node 0)
+  double localise_speed_mps = 0.15;   ///< creep speed while localising (event methods)
+  double localise_min_m = 0.3;        ///< creep at least this far before deciding (event methods)
+  double localise_max_m = 2.0;        ///< give up after creeping this far (event methods)
+  double localise_step_m = 0.02;      ///< score one frame per this much creeping
+  double global_margin = 0.02;        ///< the best hypothesis must beat its rivals by this mean score
+  double gray_localise_s = 2.0;       ///< the NCC baselines (which do not creep) give up after this long
+  std::optional<Pose2> T_base_camera; ///< camera on the base (default: repeat.camera_x_m, camera_y_m)
+  double gray_rate_hz = 30.0;         ///< conventional camera rate (the baselines' per-image gains)
+  bool circular = false;              ///< the route closes on itself: after the last node comes node 0
+  bool measure_plans = true;          ///< FFTW plans by timing (false: bit-identical runs; MatchConfig)
+};
+
+/// Errors for options a pipeline cannot run with, named by their command-line flags.
+Result<void> check(const RepeatPipelineOptions& options, const Config& config);
+
+/// What applying one completed match did.
+struct AppliedMatch {
+  std::size_t goal = 0;                      ///< goal index when the match completed (before the update)
+  bool used = false;                         ///< the localiser got a match for every node of its window
+  Correction correction;                     ///< what the localiser did
+  std::vector<std::uint32_t> window;         ///< the window the matches were used for
+  std::span<const CandidateMatch> matches;   ///< the matches used, one per window node (valid until the next apply)
+};
+
+/// The repeat pipeline. Single-threaded: owned by the driver's control loop; matcher() may be
+/// handed to one other thread (the live matcher thread) as long as the control loop does not use it.
+class RepeatPipeline {
+ public:
+  /// A pipeline for `map` with its method's teach frames (load_method_frames). Errors name the
+  /// option or config key.
+  static Result<RepeatPipeline> make(const TopometricMap& map, const MethodFrames& frames, const Config& config,
+                                     const RepeatPipelineOptions& options);
+  RepeatPipeline(RepeatPipeline&&) noexcept = default;
+  RepeatPipeline& operator=(RepeatPipeline&&) noexcept = default;
+
+  /// repeat_start: the robot is at `T_odom_base` at t_us. Localises first, or (odometry only, or
+  /// global localisation off) starts at node 0 at once.
+  Result<void> start(const Pose2& T_odom_base, TimeUs t_us);
+  /// Resumes from lost: global localisation over a window around the last goal, then repeating.
+  Result<void> resume(const Pose2& T_odom_base, TimeUs t_us);
+
+  /// The mission state (localising, repeating, lost, finished, idle after a refused start).
+  MissionState state() const noexcept { return mission_.state(); }
+  /// True while frames go to global localisation (localise()).
+  bool localising() const noexcept { return mission_.state() == MissionState::localising; }
+  /// True while frames are matched against window() and applied.
+  bool repeating() const noexcept { return mission_.state() == MissionState::repeating; }
+  /// The start was refused: global localisation gave up (reason() says why).
+  bool refused() const noexcept { return refused_; }
+  /// One line on why the mission is in its state (a refusal, lost), empty otherwise.
+  const std::string& reason() const noexcept { return reason_; }
+
+  /// One frame while localising, taken at odometry pose `T_odom_base`: matched against every
+  /// candidate (synchronously) when global localisation wants it.
+  Result<void> localise(const RepeatFrame& frame, const Pose2& T_odom_base);
+  /// Global localisation's last decision.
+  const GlobalFix& global_fix() const noexcept { return global_.last(); }
+  /// The node the last (re)localisation started at.
+  std::optional<std::size_t> start_node() const noexcept { return start_node_; }
+  /// How the last global localisation decided ("best node 3 (...): started"); empty when none ran.
+  const std::string& localisation() const noexcept { return localisation_; }
+
+  /// The nodes a match started now must cover, in order.
+  std::span<const std::uint32_t> window() const noexcept { return localiser_.window(); }
+  /// The method's matcher (see the class comment for which thread may use it).
+  RepeatMatcher& matcher() noexcept { return matcher_; }
+  /// A match of `matched` (the window() when it started) completed at t_us, when the odometry
+  /// pose was `T_odom_base`. The goal may have moved on while it ran: the localiser gets the
+  /// matches of its current window, or none when a node of it was not matched.
+  AppliedMatch apply(std::span<const std::uint32_t> matched, std::span<const CandidateMatch> matches,
+                     const Pose2& T_odom_base, TimeUs t_us);
+  /// Odometry between frames: moves the goal on when it is reached.
+  void advance(const Pose2& T_odom_base) noexcept;
+  /// The same for an open-loop replay, where nothing steers the recorded robot to its goals, so
+  /// "reached" (within the lookahead and with the goal's heading) may never hold although the
+  /// robot drives on along the route: a goal also counts as reached once the robot has passed it
+  /// along the segment from the previous goal (heading and lateral offset ignored), and a turning
+  /// goal once the robot has turned more than half way to it.
+  void advance_passed(const Pose2& T_odom_base) noexcept;
+
+  /// The command for the next control period of dt_s, from the odometry now: creeping while
+  /// localising (or a refusal once it gave up), the controller while repeating (capped so the
+  /// base can brake for the next stop goal), zero otherwise.
+  VelocityCommand command(const OdometrySample& odom, TimeUs t_us, double dt_s);
+
+  /// The localiser (goal, window, last correction).
+  const Localiser& localiser() const noexcept { return localiser_; }
+  /// The method.
+  RepeatMethod method() const noexcept { return options_.method; }
+  /// The options.
+  const RepeatPipelineOptions& options() const noexcept { return options_; }
+
+ private:
+  RepeatPipeline(RepeatMatcher matcher, Localiser localiser, GlobalLocaliser global, PolarController polar,
+                 SlidingModeController smc, const Config& config, const RepeatPipelineOptions& options);
+  Result<void> begin_localising(std::vector<std::uint32_t> candidates, bool whole_route, const Pose2& T_odom_base,
+                                TimeUs t_us);
+  void follow_localiser();
+
+  RepeatMatcher matcher_;
+  Localiser localiser_;
+  GlobalLocaliser global_;
+  PolarController polar_;
+  SlidingModeController smc_;
+  bool use_polar_ = false;
+  RepeatPipelineOptions options_;
+  double brake_mps2_ = 0.0;
+  std::vector<double> to_stop_m_;  // arc length from each node to the next stop node
+  Mission mission_;
+  bool refused_ = false;
+  std::string reason_;
+  std::string localisation_;
+  std::optional<std::size_t> start_node_;
+  Pose2 localise_from_;            // odometry pose where localising began
+  TimeUs localise_from_us_ = 0;
+  std::vector<CandidateMatch> global_matches_;
+  std::vector<CandidateMatch> scratch_;
+  std::vector<std::uint32_t> window_copy_;
+};
+
+}  // namespace evtr::app

@@ -1,0 +1,276 @@
+#include "evtr/app/repeat_pipeline.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+namespace evtr::app {
+
+namespace {
+
+// The localiser parameters of a method: the event methods use the config's repeat section; the
+// NCC baselines Dall'Osto et al.'s per-image gains at the conventional camera's rate.
+LocaliserConfig method_localiser(const Config& config, const RepeatPipelineOptions& o, double delta_d_m) {
+  LocaliserConfig lc = config.localiser_config(delta_d_m, o.circular);
+  if (o.T_base_camera) lc.T_base_camera = *o.T_base_camera;
+  if (uses_gray(o.method)) {
+    const BaselineSection& b = config.baseline;
+    lc.search_half_width = b.search_half_width;
+    lc.g_theta = b.k_theta_per_image;
+    lc.g_rho = b.k_rho_per_image;
+    lc.paper_rate_hz = o.gray_rate_hz;
+    lc.min_score = b.min_score;
+    lc.threshold_on = AlongPathThreshold::score;
+    lc.rho_bar = b.rho_bar;
+    lc.global_min_score = b.global_min_score;
+    lc.lost_score = b.lost_score;
+    lc.relocalise_half_width = std::max(lc.relocalise_half_width, lc.search_half_width);
+    lc.max_correction_dt_s = std::max(lc.max_correction_dt_s, 2.0 / o.gray_rate_hz);
+  }
+  return lc;
+}
+
+GlobalLocaliserConfig method_global(const RepeatPipelineOptions& o, const LocaliserConfig& lc, bool whole_route) {
+  GlobalLocaliserConfig g;
+  g.node_spacing_m = lc.goal_spacing_m;
+  g.step_m = o.localise_step_m;
+  // The NCC baselines do not creep: they decide on their first frame.
+  g.min_creep_m = uses_events(o.method) ? o.localise_min_m : 0.0;
+  g.min_score = lc.global_min_score;
+  g.margin = o.global_margin;
+  g.circular = lc.circular && whole_route;
+  return g;
+}
+
+std::vector<std::uint32_t> every_node(std::size_t n) {
+  std::vector<std::uint32_t> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<std::uint32_t>(i);
+  return v;
+}
+
+// The controller a method drives with: the baselines their own (Dall'Osto polar, Nourizadeh
+// SMC), event VT&R and odometry only control.controller.
+bool polar_for(RepeatMethod m, const Config& config) {
+  if (m == RepeatMethod::dallosto) return true;
+  if (m == RepeatMethod::nourizadeh) return false;
+  return config.control.controller == ControllerKind::polar;
+}
+
+}  // namespace
+
+Result<void> check(const RepeatPipelineOptions& o, const Config& config) {
+  if (!(o.speed_mps > 0.0 && o.speed_mps <= config.control.limits.v_max_mps))
+    return fail(ErrorCode::invalid_argument,
+                fmt::format("--speed: {} m/s is outside (0, {}] m/s", o.speed_mps, config.control.limits.v_max_mps));
+  if (!(o.localise_speed_mps >= 0.0 && o.localise_speed_mps <= config.control.limits.v_max_mps))
+    return fail(ErrorCode::invalid_argument, "--localise-speed: must be in [0, control.limits.v_max_mps]");
+  if (!(o.localise_max_m >= o.localise_min_m)) return fail(ErrorCode::invalid_argument, "--localise-max: must be >= --localise-min");
+  if (!(o.gray_localise_s > 0.0)) return fail(ErrorCode::invalid_argument, "gray_localise_s: must be > 0");
+  if (!(o.gray_rate_hz > 0.0)) return fail(ErrorCode::invalid_argument, "gray_rate_hz: must be > 0");
+  return {};
+}
+
+Result<RepeatPipeline> RepeatPipeline::make(const TopometricMap& map, const MethodFrames& frames, const Config& config,
+                                            const RepeatPipelineOptions& options) {
+  if (auto ok = validate(config, "config"); !ok) return std::unexpected(ok.error());
+  if (auto ok = check(options, config); !ok) return std::unexpected(ok.error());
+  const LocaliserConfig lc = method_localiser(config, options, map.parameters.delta_d_m);
+  auto localiser = Localiser::make(map.nodes, lc);
+  if (!localiser) return std::unexpected(localiser.error());
+  auto global = GlobalLocaliser::make(every_node(map.nodes.size()), map.nodes.size(), method_global(options, lc, true));
+  if (!global) return std::unexpected(global.error());
+  auto matcher = RepeatMatcher::make(map.parameters, frames, config, options.method, options.measure_plans);
+  if (!matcher) return std::unexpected(matcher.error());
+  if (options.method != RepeatMethod::odom && matcher->nodes() != map.nodes.size())
+    return fail(ErrorCode::invalid_argument,
+                fmt::format("map: {} teach frames for {} nodes", matcher->nodes(), map.nodes.size()));
+  PolarConfig pc = config.polar_config();
+  pc.speed_mps = options.speed_mps;
+  SmcConfig sc = config.smc_config();
+  sc.speed_mps = options.speed_mps;
+  RepeatPipeline p(std::move(*matcher), std::move(*localiser), std::move(*global),
+                   PolarController(pc, config.control.limits), SlidingModeController(sc, config.control.limits), config,
+                   options);
+  // Braking for stop goals: the arc length from each node to the next stop node (a turning node
+  // or the end), so the speed can be capped to what stops the base there. Without it a repeat
+  // faster than the teach overran the corners by the braking distance (v^2 / 2a: 0.33 m at
+  // 1 m/s) and hit the wall after the turn.
+  const std::size_t n = map.nodes.size();
+  p.to_stop_m_.assign(n, 0.0);
+  for (std::size_t i = n - 1; i-- > 0;) {
+    const bool next_stops = map.nodes[i + 1].kind == NodeKind::turning || i + 1 == n - 1;
+    const double step = (map.nodes[i + 1].T_odom_base.t() - map.nodes[i].T_odom_base.t()).norm();
+    p.to_stop_m_[i] = step + (next_stops ? 0.0 : p.to_stop_m_[i + 1]);
+  }
+  return p;
+}
+
+RepeatPipeline::RepeatPipeline(RepeatMatcher matcher, Localiser localiser, GlobalLocaliser global, PolarController polar,
+                               SlidingModeController smc, const Config& config, const RepeatPipelineOptions& options)
+    : matcher_(std::move(matcher)),
+      localiser_(std::move(localiser)),
+      global_(std::move(global)),
+      polar_(polar),
+      smc_(smc),
+      use_polar_(polar_for(options.method, config)),
+      options_(options),
+      brake_mps2_(0.5 * config.control.limits.a_max_mps2) {
+  window_copy_.reserve(localiser_.window().size() + 2 * static_cast<std::size_t>(localiser_.config().search_half_width) + 1);
+}
+
+Result<void> RepeatPipeline::start(const Pose2& T_odom_base, TimeUs t_us) {
+  if (auto ok = mission_.handle(MissionEvent::start_repeat); !ok) return std::unexpected(ok.error());
+  refused_ = false;
+  reason_.clear();
+  localisation_.clear();
+  start_node_.reset();
+  if (options_.method == RepeatMethod::odom || !options_.global_localisation) {
+    if (auto ok = localiser_.start(0, T_odom_base, t_us); !ok) return ok;
+    start_node_ = 0;
+    (void)mission_.handle(MissionEvent::localised);
+    follow_localiser();
+    return {};
+  }
+  return begin_localising(every_node(localiser_.nodes().size()), true, T_odom_base, t_us);
+}
+
+Result<void> RepeatPipeline::resume(const Pose2& T_odom_base, TimeUs t_us) {
+  if (mission_.state() != MissionState::lost)
+    return fail(ErrorCode::state, fmt::format("resume: the repeat is {}, not lost", to_string(mission_.state())));
+  if (auto ok = mission_.handle(MissionEvent::resume); !ok) return std::unexpected(ok.error());
+  const auto around = localiser_.relocalise_candidates();
+  return begin_localising({around.begin(), around.end()}, false, T_odom_base, t_us);
+}
+
+Result<void> RepeatPipeline::begin_localising(std::vector<std::uint32_t> candidates, bool whole_route, const Pose2& T_odom_base,
+                                              TimeUs t_us) {
+  auto global = GlobalLocaliser::make(std::move(candidates), localiser_.nodes().size(),
+                                      method_global(options_, localiser_.config(), whole_route));
+  if (!global) return std::unexpected(global.error());
+  global_ = std::move(*global);
+  localise_from_ = T_odom_base;
+  localise_from_us_ = t_us;
+  return {};
+}
+
+Result<void> RepeatPipeline::localise(const RepeatFrame& frame, const Pose2& T_odom_base) {
+  if (!localising() || !global_.wants(T_odom_base)) return {};
+  if (auto ok = matcher_.match(frame, global_.candidates(), global_matches_); !ok) return ok;
+  auto fix = global_.add(T_odom_base, global_matches_);
+  if (!fix) return std::unexpected(fix.error());
+  if (fix->status != FixStatus::localised) return {};
+  if (auto ok = localiser_.start(fix->node, T_odom_base, frame.t_us); !ok) return ok;
+  start_node_ = fix->node;
+  localisation_ = fix->describe();
+  (void)mission_.handle(MissionEvent::localised);
+  follow_localiser();
+  return {};
+}
+
+AppliedMatch RepeatPipeline::apply(std::span<const std::uint32_t> matched, std::span<const CandidateMatch> matches,
+                                   const Pose2& T_odom_base, TimeUs t_us) {
+  AppliedMatch a;
+  a.goal = localiser_.goal().index;
+  if (!repeating()) return a;
+  const auto win = localiser_.window();
+  a.window.assign(win.begin(), win.end());
+  std::span<const CandidateMatch> use = matches;
+  if (!std::equal(win.begin(), win.end(), matched.begin(), matched.end())) {
+    scratch_.clear();
+    for (std::uint32_t node : win) {
+      auto it = std::find(matched.begin(), matched.end(), node);
+      if (it == matched.end()) break;
+      scratch_.push_back(matches[static_cast<std::size_t>(it - matched.begin())]);
+    }
+    use = scratch_.size() == win.size() ? std::span<const CandidateMatch>(scratch_) : std::span<const CandidateMatch>();
+  }
+  if (use.empty()) return a;
+  localiser_.update(T_odom_base, t_us, use);
+  a.used = true;
+  a.correction = localiser_.last_correction();
+  a.matches = use;
+  follow_localiser();
+  return a;
+}
+
+void RepeatPipeline::advance(const Pose2& T_odom_base) noexcept {
+  if (!repeating()) return;
+  localiser_.advance(T_odom_base);
+  follow_localiser();
+}
+
+void RepeatPipeline::advance_passed(const Pose2& base) noexcept {
+  const LocaliserConfig& cfg = localiser_.config();
+  for (std::size_t i = 0; i < localiser_.nodes().size() && localiser_.state() == LocaliserState::repeating; ++i) {
+    const Goal& g = localiser_.goal();
+    const Pose2& a = localiser_.previous_goal();
+    const Eigen::Vector2d seg = g.T_odom_goal.t() - a.t();
+    const double length_m = seg.norm();
+    bool passed = false;
+    if (localiser_.nodes()[g.index].kind != NodeKind::turning && length_m > 1e-6) {
+      const double along_m = seg.dot(base.t() - a.t()) / length_m;
+      const double radius_m = g.stop ? cfg.turning_tolerance_m : cfg.lookahead_fraction * cfg.goal_spacing_m;
+      passed = along_m >= length_m - radius_m;
+    } else {
+      passed = std::abs(wrap_angle(base.yaw_rad - g.T_odom_goal.yaw_rad)) < std::abs(wrap_angle(base.yaw_rad - a.yaw_rad));
+    }
+    if (!passed) break;
+    const std::size_t before = g.index;
+    localiser_.advance(g.T_odom_goal);  // at the goal itself: the chain moves on by one goal
+    if (localiser_.state() == LocaliserState::repeating && localiser_.goal().index == before) break;
+  }
+  follow_localiser();
+}
+
+void RepeatPipeline::follow_localiser() {
+  if (mission_.state() != MissionState::repeating) return;
+  switch (localiser_.state()) {
+    case LocaliserState::lost:
+      (void)mission_.handle(MissionEvent::lost);
+      reason_ = fmt::format("lost: best score below {:.2f} for {:.1f} m", localiser_.config().lost_score,
+                            localiser_.config().lost_distance_m);
+      break;
+    case LocaliserState::finished:
+      (void)mission_.handle(MissionEvent::reached_end);
+      reason_ = "reached the end of the route";
+      break;
+    case LocaliserState::idle:
+    case LocaliserState::repeating: break;
+  }
+}
+
+VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, double dt_s) {
+  if (localising()) {
+    const double crept = (o.T_odom_base.t() - localise_from_.t()).norm();
+    const bool give_up = uses_events(options_.method) ? crept > options_.localise_max_m
+                                                      : t_us - localise_from_us_ > from_seconds(options_.gray_localise_s);
+    if (give_up) {
+      const std::string why = global_.last().frames > 0 ? global_.last().describe() : std::string("no frame yet");
+      reason_ = fmt::format("global localisation failed after creeping {:.2f} m: {}", crept, why);
+      localisation_ = why;
+      refused_ = true;
+      (void)mission_.handle(MissionEvent::not_localised);
+      return {};
+    }
+    return uses_events(options_.method) ? VelocityCommand{options_.localise_speed_mps, 0.0} : VelocityCommand{};
+  }
+  if (!repeating()) return {};
+  const Goal& g = localiser_.goal();
+  VelocityCommand cmd = use_polar_ ? polar_.update(o.T_odom_base, g.T_odom_goal, g.stop, dt_s)
+                                   : smc_.update(o.T_odom_base, g.T_odom_goal, g.stop, o.v_mps, o.w_radps, dt_s);
+  constexpr double kArriveMps = 0.1;  // speed allowed at the stop goal itself (the controller ramps down from there)
+  const double d_stop = (g.T_odom_goal.t() - o.T_odom_base.t()).norm() + (g.stop ? 0.0 : to_stop_m_[g.index]);
+  const double v_cap = std::sqrt(kArriveMps * kArriveMps + 2.0 * brake_mps2_ * d_stop);
+  if (cmd.v_mps > v_cap) {
+    // Keep the turn rate in proportion (the path's curvature), and the controllers' memory of
+    // the command actually sent.
+    cmd.w_radps *= v_cap / cmd.v_mps;
+    cmd.v_mps = v_cap;
+    if (use_polar_) polar_.reset(cmd);
+    else smc_.reset(cmd);
+  }
+  return cmd;
+}
+
+}  // namespace evtr::app

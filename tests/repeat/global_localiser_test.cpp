@@ -1,0 +1,198 @@
+// Global localisation by creeping: hypotheses over synthetic match scores with a known answer.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "evtr/repeat/global_localiser.hpp"
+
+namespace evtr {
+namespace {
+
+std::vector<std::uint32_t> nodes(std::size_t n) {
+  std::vector<std::uint32_t> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<std::uint32_t>(i);
+  return v;
+}
+
+// A frame taken at route node `at`: `peak` against that node, `alias` against node at + alias_shift
+// (a repeating wall), `floor` elsewhere.
+std::vector<CandidateMatch> frame_at(std::size_t n, std::size_t at, double peak, double floor, long alias_shift = 0,
+                                     double alias = 0.0) {
+  std::vector<CandidateMatch> m(n);
+  for (std::size_t i = 0; i < n; ++i) m[i].score = floor;
+  if (at < n) m[at].score = peak;
+  const long a = static_cast<long>(at) + alias_shift;
+  if (alias_shift != 0 && a >= 0 && a < static_cast<long>(n)) m[static_cast<std::size_t>(a)].score = alias;
+  return m;
+}
+
+GlobalLocaliserConfig config() {
+  GlobalLocaliserConfig c;
+  c.node_spacing_m = 0.2;
+  c.step_m = 0.019;  // every 2 cm step of the tests below is scored
+  c.min_creep_m = 0.3;
+  c.min_score = 0.3;
+  c.margin = 0.02;
+  return c;
+}
+
+// Creeps from route node `start` (x = 0.2 m per node) in steps of 2 cm, feeding one frame per step.
+GlobalFix creep(GlobalLocaliser& g, std::size_t n, std::size_t start, double distance_m, double peak, double floor,
+                long alias_shift = 0, double alias = 0.0) {
+  GlobalFix last;
+  for (int i = 0; i * 0.02 <= distance_m + 1e-9; ++i) {
+    const double s = i * 0.02;
+    const Pose2 pose{s, 0.0, 0.0};
+    if (!g.wants(pose)) continue;
+    const auto at = start + static_cast<std::size_t>(std::llround(s / 0.2));
+    auto f = g.add(pose, frame_at(n, at, peak, floor, alias_shift, alias));
+    EXPECT_TRUE(f) << f.error().message;
+    last = *f;
+    if (last.status == FixStatus::localised) break;
+  }
+  return last;
+}
+
+TEST(GlobalLocaliser, FindsTheStartNodeAfterTheMinimumCreep) {
+  auto g = GlobalLocaliser::make(nodes(50), 50, config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 50, 12, 2.0, 0.7, 0.2);
+  EXPECT_EQ(f.status, FixStatus::localised);
+  EXPECT_GE(f.crept_m, 0.3 - 1e-9);
+  EXPECT_LT(f.crept_m, 0.34);
+  // The node the robot is at now: the start plus the nodes crept.
+  EXPECT_EQ(f.node, 12u + static_cast<std::size_t>(std::llround(f.crept_m / 0.2)));
+  EXPECT_NEAR(f.score, 0.7, 1e-12);
+  EXPECT_NEAR(f.margin, 0.5, 1e-12);
+  EXPECT_GE(f.frames, 16);
+  EXPECT_LE(f.frames, 17);
+  EXPECT_NE(f.describe().find("started"), std::string::npos) << f.describe();
+}
+
+TEST(GlobalLocaliser, KeepsCreepingBeforeTheMinimumDistance) {
+  auto g = GlobalLocaliser::make(nodes(50), 50, config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 50, 5, 0.2, 0.9, 0.1);
+  EXPECT_EQ(f.status, FixStatus::creeping);
+  EXPECT_NE(f.describe().find("still creeping"), std::string::npos);
+}
+
+TEST(GlobalLocaliser, OnlyScoresOneFramePerStep) {
+  auto g = GlobalLocaliser::make(nodes(10), 10, config());
+  ASSERT_TRUE(g);
+  EXPECT_TRUE(g->wants({0.0, 0.0, 0.0}));
+  ASSERT_TRUE(g->add({0.0, 0.0, 0.0}, frame_at(10, 0, 0.5, 0.1)));
+  EXPECT_FALSE(g->wants({0.018, 0.0, 0.0}));
+  EXPECT_TRUE(g->wants({0.0, 0.0191, 0.0}));  // distance, in any direction
+  EXPECT_NEAR(g->crept_m({0.0, 0.03, 0.0}), 0.03, 1e-12);
+  g->reset();
+  EXPECT_EQ(g->last().frames, 0);
+  EXPECT_EQ(g->crept_m({5.0, 0.0, 0.0}), 0.0);
+}
+
+TEST(GlobalLocaliser, RefusesAnAliasThatScoresAsWell) {
+  // A wall that repeats every 24 nodes: the frame at node k looks as much like node k + 24.
+  auto g = GlobalLocaliser::make(nodes(60), 60, config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 60, 3, 2.0, 0.6, 0.2, 24, 0.595);
+  EXPECT_EQ(f.status, FixStatus::not_distinct);
+  EXPECT_LT(f.margin, 0.02);
+  EXPECT_EQ(f.runner_up_node, f.node + 24);
+  EXPECT_NE(f.describe().find("not distinct (margin"), std::string::npos) << f.describe();
+  // A clearly weaker alias is no rival.
+  auto h = GlobalLocaliser::make(nodes(60), 60, config());
+  ASSERT_TRUE(h);
+  EXPECT_EQ(creep(*h, 60, 3, 2.0, 0.6, 0.2, 24, 0.5).status, FixStatus::localised);
+}
+
+TEST(GlobalLocaliser, NeighboursAreNotRivals) {
+  // The frame scores almost as well against the next nodes (it is between them): no refusal.
+  auto g = GlobalLocaliser::make(nodes(40), 40, config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 40, 10, 2.0, 0.6, 0.2, 2, 0.599);
+  EXPECT_EQ(f.status, FixStatus::localised);
+}
+
+TEST(GlobalLocaliser, RefusesBelowTheMinimumScore) {
+  auto g = GlobalLocaliser::make(nodes(40), 40, config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 40, 10, 2.0, 0.25, 0.05);
+  EXPECT_EQ(f.status, FixStatus::below_min_score);
+  EXPECT_NE(f.describe().find("below global_min_score 0.30"), std::string::npos) << f.describe();
+}
+
+TEST(GlobalLocaliser, RefusesTheEndOfAnOpenRoute) {
+  auto g = GlobalLocaliser::make(nodes(20), 20, config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 20, 18, 0.6, 0.7, 0.1);
+  EXPECT_EQ(f.status, FixStatus::end_of_route);
+  EXPECT_EQ(f.node, 19u);
+}
+
+TEST(GlobalLocaliser, WrapsAroundAClosedRoute) {
+  GlobalLocaliserConfig c = config();
+  c.circular = true;
+  auto g = GlobalLocaliser::make(nodes(20), 20, c);
+  ASSERT_TRUE(g);
+  // Starting at node 18 and creeping 0.6 m (3 nodes) on a loop: the robot is at node 1.
+  GlobalFix last;
+  for (int i = 0; i <= 30; ++i) {
+    const double s = i * 0.02;
+    const Pose2 pose{s, 0.0, 0.0};
+    if (!g->wants(pose)) continue;
+    const std::size_t at = (18 + static_cast<std::size_t>(std::llround(s / 0.2))) % 20;
+    auto f = g->add(pose, frame_at(20, at, 0.7, 0.1));
+    ASSERT_TRUE(f);
+    last = *f;
+    if (last.status == FixStatus::localised) break;
+  }
+  EXPECT_EQ(last.status, FixStatus::localised);
+  EXPECT_EQ(last.node, (18 + static_cast<std::size_t>(std::llround(last.crept_m / 0.2))) % 20);
+}
+
+TEST(GlobalLocaliser, ASubsetOfNodesNamesMapNodes) {
+  // Relocalisation: a window of nodes 30..40 of a 100-node map.
+  std::vector<std::uint32_t> window;
+  for (std::uint32_t i = 30; i <= 40; ++i) window.push_back(i);
+  auto g = GlobalLocaliser::make(window, 100, config());
+  ASSERT_TRUE(g);
+  GlobalFix last;
+  for (int i = 0; i <= 50; ++i) {
+    const double s = i * 0.02;
+    const Pose2 pose{s, 0.0, 0.0};
+    if (!g->wants(pose)) continue;
+    std::vector<CandidateMatch> m(window.size());
+    for (auto& x : m) x.score = 0.1;
+    const std::size_t at = 2 + static_cast<std::size_t>(std::llround(s / 0.2));  // node 32 + crept
+    if (at < m.size()) m[at].score = 0.6;
+    auto f = g->add(pose, m);
+    ASSERT_TRUE(f);
+    last = *f;
+    if (last.status == FixStatus::localised) break;
+  }
+  EXPECT_EQ(last.status, FixStatus::localised);
+  EXPECT_EQ(last.node, 32u + static_cast<std::size_t>(std::llround(last.crept_m / 0.2)));
+}
+
+TEST(GlobalLocaliser, BadInputsAreErrors) {
+  EXPECT_FALSE(GlobalLocaliser::make({}, 10, config()));
+  EXPECT_FALSE(GlobalLocaliser::make({3, 12}, 10, config()));
+  GlobalLocaliserConfig c = config();
+  c.node_spacing_m = 0.0;
+  auto bad = GlobalLocaliser::make(nodes(5), 5, c);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("node_spacing_m"), std::string::npos);
+  c = config();
+  c.margin = -0.1;
+  EXPECT_FALSE(GlobalLocaliser::make(nodes(5), 5, c));
+  auto g = GlobalLocaliser::make(nodes(5), 5, config());
+  ASSERT_TRUE(g);
+  auto wrong = g->add({0.0, 0.0, 0.0}, frame_at(4, 0, 0.5, 0.1));
+  ASSERT_FALSE(wrong);
+  EXPECT_NE(wrong.error().message.find("5 candidates but 4 matches"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace evtr
