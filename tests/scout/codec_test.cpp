@@ -16,7 +16,7 @@ using namespace evtr::scout;
 std::int16_t linear_field(const CanFrame& f) { return static_cast<std::int16_t>(f.data[0] << 8 | f.data[1]); }
 std::int16_t angular_field(const CanFrame& f) { return static_cast<std::int16_t>(f.data[2] << 8 | f.data[3]); }
 
-TEST(ScoutCodec, MotionRoundsToNearestWhereTheSdkTruncates) {
+TEST(ScoutCanCodec, MotionRoundsToNearestWhereTheSdkTruncates) {
   // 0.251 * 1000 is 250.99999999999997 in doubles: the SDK's cast sends 250.
   const CanFrame f = encode(MotionCommand{0.251, -0.251});
   EXPECT_EQ(linear_field(f), 251);
@@ -25,7 +25,7 @@ TEST(ScoutCodec, MotionRoundsToNearestWhereTheSdkTruncates) {
   EXPECT_EQ(linear_field(encode(MotionCommand{0.0006, 0.0})), 1);
 }
 
-TEST(ScoutCodec, MotionClampsToTheRobotLimits) {
+TEST(ScoutCanCodec, MotionClampsToTheRobotLimits) {
   // The SDK wraps 40 m/s (40000 does not fit int16); we clamp to 2.5 m/s and 2.5 rad/s.
   const CanFrame f = encode(MotionCommand{40.0, -3.0});
   EXPECT_EQ(linear_field(f), 2500);
@@ -34,13 +34,13 @@ TEST(ScoutCodec, MotionClampsToTheRobotLimits) {
   EXPECT_EQ(linear_field(encode(MotionCommand{2.5, 0.0})), 2500);
 }
 
-TEST(ScoutCodec, MotionHonoursTighterLimits) {
+TEST(ScoutCanCodec, MotionHonoursTighterLimits) {
   const CanFrame f = encode(MotionCommand{1.7, -2.0}, CommandLimits{1.0, 0.5});
   EXPECT_EQ(linear_field(f), 1000);
   EXPECT_EQ(angular_field(f), -500);
 }
 
-TEST(ScoutCodec, MotionNeverWrapsOrSendsNaN) {
+TEST(ScoutCanCodec, MotionNeverWrapsOrSendsNaN) {
   const double inf = std::numeric_limits<double>::infinity();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const CanFrame unlimited = encode(MotionCommand{100.0, -inf}, CommandLimits{inf, inf});
@@ -53,7 +53,7 @@ TEST(ScoutCodec, MotionNeverWrapsOrSendsNaN) {
   EXPECT_EQ(linear_field(encode(MotionCommand{1.0, 0.0}, CommandLimits{-1.0, -1.0})), 0);
 }
 
-TEST(ScoutCodec, MotionRoundTripsEveryMillimetrePerSecond) {
+TEST(ScoutCanCodec, MotionRoundTripsEveryMillimetrePerSecond) {
   for (int mm = -2500; mm <= 2500; ++mm) {
     const double v = mm / 1000.0;
     auto m = decode_as<MotionCommand>(encode(MotionCommand{v, -v}));
@@ -63,7 +63,7 @@ TEST(ScoutCodec, MotionRoundTripsEveryMillimetrePerSecond) {
   }
 }
 
-TEST(ScoutCodec, CommandsAreDlc8ZeroPadded) {
+TEST(ScoutCanCodec, CommandsAreDlc8ZeroPadded) {
   for (const CanFrame& f : {encode(ControlModeCommand{HostMode::standby}), encode(MotionCommand{0.1, 0.1}),
                             encode(LightCommand{}), encode(ErrorClear{ErrorClearTarget::motor2})}) {
     EXPECT_EQ(f.dlc, 8) << format_id(f);
@@ -74,12 +74,12 @@ TEST(ScoutCodec, CommandsAreDlc8ZeroPadded) {
   EXPECT_EQ(encode(ControlModeCommand{HostMode::standby}), frame(0x421, {0, 0, 0, 0, 0, 0, 0, 0}));
 }
 
-TEST(ScoutCodec, VersionRequestIsDlc1) {
+TEST(ScoutCanCodec, VersionRequestIsDlc1) {
   EXPECT_EQ(encode(VersionRequest{}), frame(0x4A1, {0x01}));
   EXPECT_TRUE(decode_as<VersionRequest>(frame(0x4A1, {0x01})));
 }
 
-TEST(ScoutCodec, VersionReplyIsText) {
+TEST(ScoutCanCodec, VersionReplyIsText) {
   auto r = decode_as<VersionReply>(frame(0x4A1, {'S', 'C', 'O', 'U', 'T', ' ', 'V', '2'}));
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_EQ(r->text, "SCOUT V2");
@@ -92,20 +92,20 @@ TEST(ScoutCodec, VersionReplyIsText) {
   EXPECT_EQ(one->text, "7");
 }
 
-TEST(ScoutCodec, LightBrightnessIsClampedAndCountCarried) {
+TEST(ScoutCanCodec, LightBrightnessIsClampedAndCountCarried) {
   const LightCommand cmd{Lights{true, LightMode::custom, 150, LightMode::breathing, 255, 9}};
   EXPECT_EQ(encode(cmd), frame(0x121, {0x01, 0x03, 0x64, 0x02, 0x64, 0x00, 0x00, 0x09}));
   const LightCommand release{Lights{false, LightMode::on, 0, LightMode::off, 0, 10}};
   EXPECT_EQ(encode(release), frame(0x121, {0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x0A}));
 }
 
-TEST(ScoutCodec, LightStateSharesTheCommandLayout) {
+TEST(ScoutCanCodec, LightStateSharesTheCommandLayout) {
   auto s = decode_as<LightState>(frame(0x231, {0x01, 0x02, 0x00, 0x03, 0x32, 0x00, 0x00, 0x11}));
   ASSERT_TRUE(s) << s.error().message;
   EXPECT_EQ(s->lights, (Lights{true, LightMode::breathing, 0, LightMode::custom, 50, 0x11}));
 }
 
-TEST(ScoutCodec, RcSwitchPositionsAndSticks) {
+TEST(ScoutCanCodec, RcSwitchPositionsAndSticks) {
   // SWD down (11), SWC middle (01), SWB down (11), SWA unknown (00); sticks and VRA signed.
   auto r = decode_as<RcState>(frame(0x241, {0xDC, 0x81, 0x7F, 0x01, 0xFF, 0xCE, 0x00, 0xFF}));
   ASSERT_TRUE(r) << r.error().message;
@@ -121,7 +121,7 @@ TEST(ScoutCodec, RcSwitchPositionsAndSticks) {
   EXPECT_EQ(r->count, 255);
 }
 
-TEST(ScoutCodec, ActuatorFramesCoverFourMotors) {
+TEST(ScoutCanCodec, ActuatorFramesCoverFourMotors) {
   for (int motor = 0; motor < kMotorCount; ++motor) {
     const auto id = static_cast<std::uint32_t>(motor);
     auto hs = decode_as<ActuatorHighSpeed>(frame(0x251 + id, {0x00, 0x64, 0xFF, 0xFB, 0xFF, 0xFF, 0xFF, 0xFE}));
@@ -142,18 +142,18 @@ TEST(ScoutCodec, ActuatorFramesCoverFourMotors) {
   EXPECT_EQ(decode(frame(0x265, {0, 0, 0, 0, 0, 0, 0, 0})).error().code, ErrorCode::unsupported);
 }
 
-TEST(ScoutCodec, BmsStatusBitSets) {
+TEST(ScoutCanCodec, BmsStatusBitSets) {
   auto s = decode_as<BmsStatus>(frame(0x362, {0x01, 0x80, 0x10, 0x03}));
   ASSERT_TRUE(s) << s.error().message;
   EXPECT_EQ(*s, (BmsStatus{0x01, 0x80, 0x10, 0x03}));
 }
 
-TEST(ScoutCodec, UnnamedErrorBitsAreNamedByPosition) {
+TEST(ScoutCanCodec, UnnamedErrorBitsAreNamedByPosition) {
   EXPECT_EQ(system_error_names(0x8201), (std::vector<std::string>{"battery_fault", "high_level_comm", "bit_15"}));
   EXPECT_TRUE(system_error_names(0).empty());
 }
 
-TEST(ScoutCodec, ShortFramesAreFormatErrors) {
+TEST(ScoutCanCodec, ShortFramesAreFormatErrors) {
   auto short_motion = decode(frame(0x221, {0x01, 0xF4}));
   ASSERT_FALSE(short_motion);
   EXPECT_EQ(short_motion.error().code, ErrorCode::format);
@@ -167,7 +167,7 @@ TEST(ScoutCodec, ShortFramesAreFormatErrors) {
   EXPECT_TRUE(decode(frame(0x441, {0x00})));
 }
 
-TEST(ScoutCodec, DlcOverEightIsAFormatError) {
+TEST(ScoutCanCodec, DlcOverEightIsAFormatError) {
   CanFrame f = frame(0x221, {0, 0, 0, 0, 0, 0, 0, 0});
   f.dlc = 9;
   auto m = decode(f);
@@ -176,7 +176,7 @@ TEST(ScoutCodec, DlcOverEightIsAFormatError) {
   EXPECT_NE(m.error().message.find("DLC 9"), std::string::npos) << m.error().message;
 }
 
-TEST(ScoutCodec, FramesOutsideProtocolV2AreUnsupported) {
+TEST(ScoutCanCodec, FramesOutsideProtocolV2AreUnsupported) {
   auto unknown = decode(frame(0x123, {1, 2, 3}));
   ASSERT_FALSE(unknown);
   EXPECT_EQ(unknown.error().code, ErrorCode::unsupported);
@@ -195,14 +195,14 @@ TEST(ScoutCodec, FramesOutsideProtocolV2AreUnsupported) {
   EXPECT_NE(ext.error().message.find("0x00000221"), std::string::npos) << ext.error().message;
 }
 
-TEST(ScoutCodec, DecodeAsNamesBothTypes) {
+TEST(ScoutCanCodec, DecodeAsNamesBothTypes) {
   auto wrong = decode_as<SystemState>(frame(0x221, {0, 0, 0, 0, 0, 0, 0, 0}));
   ASSERT_FALSE(wrong);
   EXPECT_NE(wrong.error().message.find("0x221 is motion_state, not system_state"), std::string::npos)
       << wrong.error().message;
 }
 
-TEST(ScoutCodec, UndefinedValuesAreKeptAndNamedUnknown) {
+TEST(ScoutCanCodec, UndefinedValuesAreKeptAndNamedUnknown) {
   auto s = decode_as<SystemState>(frame(0x211, {0x07, 0x09, 0, 0, 0, 0, 0, 0}));
   ASSERT_TRUE(s);
   EXPECT_EQ(static_cast<int>(s->vehicle_state), 7);
@@ -212,7 +212,7 @@ TEST(ScoutCodec, UndefinedValuesAreKeptAndNamedUnknown) {
   EXPECT_EQ(to_string(ControlMode::rc), "rc");
 }
 
-TEST(ScoutCodec, OdometryDifferencesSurviveWrapAround) {
+TEST(ScoutCanCodec, OdometryDifferencesSurviveWrapAround) {
   EXPECT_EQ(odometry_delta_mm(100, 250), 150);
   EXPECT_EQ(odometry_delta_mm(250, 100), -150);
   EXPECT_EQ(odometry_delta_mm(std::numeric_limits<std::int32_t>::max() - 5, std::numeric_limits<std::int32_t>::min() + 4),
@@ -221,7 +221,7 @@ TEST(ScoutCodec, OdometryDifferencesSurviveWrapAround) {
             -10);
 }
 
-TEST(ScoutCodec, TypeNamesFollowTheMessage) {
+TEST(ScoutCanCodec, TypeNamesFollowTheMessage) {
   EXPECT_EQ(type_name(Message{MotionState{}}), "motion_state");
   EXPECT_EQ(type_name(Message{SystemState{}}), "system_state");
   EXPECT_EQ(type_name(Message{Odometry{}}), "odometry");

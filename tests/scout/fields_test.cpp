@@ -24,7 +24,7 @@ std::vector<Field> fields_of_frame(const CanFrame& f) {
   return m ? fields_of(*m) : std::vector<Field>{};
 }
 
-TEST(ScoutFields, SystemStateKeysAndValues) {
+TEST(ScoutCanFields, SystemStateKeysAndValues) {
   auto m = by_key(fields_of_frame(frame(0x211, {0x00, 0x01, 0x01, 0x0A, 0x00, 0x05, 0x00, 0x2A})));
   EXPECT_EQ(std::get<std::string>(m.at("vehicle_state")), "normal");
   EXPECT_EQ(std::get<std::string>(m.at("control_mode")), "can");
@@ -35,7 +35,7 @@ TEST(ScoutFields, SystemStateKeysAndValues) {
   EXPECT_EQ(std::get<std::int64_t>(m.at("count")), 42);
 }
 
-TEST(ScoutFields, HumanLineSpellsOutUnits) {
+TEST(ScoutCanFields, HumanLineSpellsOutUnits) {
   EXPECT_EQ(format_fields(fields_of_frame(frame(0x221, {0x01, 0xF4, 0xFF, 0x38, 0, 0, 0, 0}))),
             "linear 0.5 m/s, angular -0.2 rad/s");
   EXPECT_EQ(format_fields(fields_of_frame(frame(0x311, {0x00, 0x00, 0x30, 0x39, 0xFF, 0xFF, 0xFF, 0x9C}))),
@@ -49,7 +49,7 @@ TEST(ScoutFields, HumanLineSpellsOutUnits) {
             "motor 1, speed -1000 rpm, current 4.5 A, pulses 100000");
 }
 
-TEST(ScoutFields, EveryMessageHasUniqueKeys) {
+TEST(ScoutCanFields, EveryMessageHasUniqueKeys) {
   const std::vector<CanFrame> frames{
       frame(0x421, {1, 0, 0, 0, 0, 0, 0, 0}), frame(0x111, {0, 0, 0, 0, 0, 0, 0, 0}),
       frame(0x121, {1, 3, 30, 3, 40, 0, 0, 0}), frame(0x441, {0, 0, 0, 0, 0, 0, 0, 0}),
@@ -68,18 +68,18 @@ TEST(ScoutFields, EveryMessageHasUniqueKeys) {
   EXPECT_EQ(types.size(), std::variant_size_v<Message>);
 }
 
-TEST(ScoutFields, UndefinedValuesShowTheirNumber) {
+TEST(ScoutCanFields, UndefinedValuesShowTheirNumber) {
   auto m = by_key(fields_of_frame(frame(0x211, {0x07, 0x09, 0, 0, 0, 0, 0, 0})));
   EXPECT_EQ(std::get<std::string>(m.at("vehicle_state")), "unknown(7)");
   EXPECT_EQ(std::get<std::string>(m.at("control_mode")), "unknown(9)");
 }
 
-TEST(ScoutFields, VersionTextIsEscapedForTerminals) {
+TEST(ScoutCanFields, VersionTextIsEscapedForTerminals) {
   auto m = by_key(fields_of_frame(frame(0x4A1, {'V', '1', 0x07, 0xE9, '\\', 0, 0, 0})));
   EXPECT_EQ(std::get<std::string>(m.at("text")), "V1\\x07\\xE9\\x5C");
 }
 
-TEST(ScoutFields, BusErrorsAndRawFrames) {
+TEST(ScoutCanFields, BusErrorsAndRawFrames) {
   BusError e{bus_error::bus_off | bus_error::no_ack, {0, 0x10, 0, 0, 0, 0, 0x80, 0}};
   auto m = by_key(fields_of(e));
   EXPECT_EQ(std::get<std::vector<std::string>>(m.at("classes")), (std::vector<std::string>{"no_ack", "bus_off"}));

@@ -23,40 +23,40 @@ M decoded(const CanFrame& f) {
   return m.value_or(M{});
 }
 
-TEST(ScoutGolden, Encode1ControlModeCan) {
+TEST(ScoutCanGolden, Encode1ControlModeCan) {
   EXPECT_EQ(encode(ControlModeCommand{HostMode::can}), command(0x421, {0x01, 0, 0, 0, 0, 0, 0, 0}));
 }
 
-TEST(ScoutGolden, Encode2MotionHalfMetrePerSecond) {
+TEST(ScoutCanGolden, Encode2MotionHalfMetrePerSecond) {
   EXPECT_EQ(encode(MotionCommand{0.5, 0.2}), command(0x111, {0x01, 0xF4, 0x00, 0xC8, 0, 0, 0, 0}));
 }
 
-TEST(ScoutGolden, Encode3SlowLinearAndAngular) {
+TEST(ScoutCanGolden, Encode3SlowLinearAndAngular) {
   EXPECT_EQ(encode(MotionCommand{0.15, 0.0}), command(0x111, {0x00, 0x96, 0x00, 0x00, 0, 0, 0, 0}));
   EXPECT_EQ(encode(MotionCommand{0.0, 0.05}), command(0x111, {0x00, 0x00, 0x00, 0x32, 0, 0, 0, 0}));
 }
 
-TEST(ScoutGolden, Encode4NegativeVelocities) {
+TEST(ScoutCanGolden, Encode4NegativeVelocities) {
   EXPECT_EQ(encode(MotionCommand{-0.3, -0.5}), command(0x111, {0xFE, 0xD4, 0xFE, 0x0C, 0, 0, 0, 0}));
   EXPECT_EQ(encode(MotionCommand{0.0, -1.0}), command(0x111, {0x00, 0x00, 0xFC, 0x18, 0, 0, 0, 0}));
 }
 
-TEST(ScoutGolden, Encode5CustomLightsFirstSend) {
+TEST(ScoutCanGolden, Encode5CustomLightsFirstSend) {
   const LightCommand lights{Lights{true, LightMode::custom, 30, LightMode::custom, 40, 0}};
   EXPECT_EQ(encode(lights), command(0x121, {0x01, 0x03, 0x1E, 0x03, 0x28, 0, 0, 0}));
 }
 
-TEST(ScoutGolden, Encode6ClearAllErrors) {
+TEST(ScoutCanGolden, Encode6ClearAllErrors) {
   EXPECT_EQ(encode(ErrorClear{ErrorClearTarget::all}), command(0x441, {0, 0, 0, 0, 0, 0, 0, 0}));
 }
 
-TEST(ScoutGolden, Decode7MotionState) {
+TEST(ScoutCanGolden, Decode7MotionState) {
   const auto m = decoded<MotionState>(frame(0x221, {0x01, 0xF4, 0xFF, 0x38, 0, 0, 0, 0}));
   EXPECT_EQ(m.linear_mps, 0.5);
   EXPECT_EQ(m.angular_radps, -0.2);
 }
 
-TEST(ScoutGolden, Decode8SystemStateNormal) {
+TEST(ScoutCanGolden, Decode8SystemStateNormal) {
   const auto s = decoded<SystemState>(frame(0x211, {0x00, 0x01, 0x01, 0x0A, 0x00, 0x05, 0x00, 0x2A}));
   EXPECT_EQ(s.vehicle_state, VehicleState::normal);
   EXPECT_EQ(s.control_mode, ControlMode::can);
@@ -66,7 +66,7 @@ TEST(ScoutGolden, Decode8SystemStateNormal) {
   EXPECT_EQ(system_error_names(s.error_code), (std::vector<std::string>{"battery_fault", "rc_signal_lost"}));
 }
 
-TEST(ScoutGolden, Decode9SystemStateEStopUnderRc) {
+TEST(ScoutCanGolden, Decode9SystemStateEStopUnderRc) {
   const auto s = decoded<SystemState>(frame(0x211, {0x01, 0x03, 0x00, 0xF5, 0x01, 0x04, 0x00, 0x07}));
   EXPECT_EQ(s.vehicle_state, VehicleState::estop);
   EXPECT_EQ(s.control_mode, ControlMode::rc);
@@ -75,13 +75,13 @@ TEST(ScoutGolden, Decode9SystemStateEStopUnderRc) {
   EXPECT_EQ(system_error_names(s.error_code), (std::vector<std::string>{"rc_signal_lost", "motor_driver"}));
 }
 
-TEST(ScoutGolden, Decode10Odometry) {
+TEST(ScoutCanGolden, Decode10Odometry) {
   const auto o = decoded<Odometry>(frame(0x311, {0x00, 0x00, 0x30, 0x39, 0xFF, 0xFF, 0xFF, 0x9C}));
   EXPECT_EQ(o.left_mm, 12345);
   EXPECT_EQ(o.right_mm, -100);
 }
 
-TEST(ScoutGolden, Decode11ActuatorHighSpeedMotor1) {
+TEST(ScoutCanGolden, Decode11ActuatorHighSpeedMotor1) {
   const auto a = decoded<ActuatorHighSpeed>(frame(0x252, {0xFC, 0x18, 0x00, 0x2D, 0x00, 0x01, 0x86, 0xA0}));
   EXPECT_EQ(a.motor, 1);
   EXPECT_EQ(a.speed_rpm, -1000);
@@ -89,7 +89,7 @@ TEST(ScoutGolden, Decode11ActuatorHighSpeedMotor1) {
   EXPECT_EQ(a.pulses, 100000);
 }
 
-TEST(ScoutGolden, Decode12ActuatorLowSpeedMotor2) {
+TEST(ScoutCanGolden, Decode12ActuatorLowSpeedMotor2) {
   const auto a = decoded<ActuatorLowSpeed>(frame(0x263, {0x00, 0xF5, 0x00, 0x23, 0x1E, 0x40, 0x00, 0x00}));
   EXPECT_EQ(a.motor, 2);
   EXPECT_EQ(a.driver_voltage_v, 24.5);
@@ -99,7 +99,7 @@ TEST(ScoutGolden, Decode12ActuatorLowSpeedMotor2) {
   EXPECT_EQ(driver_state_names(a.driver_state), std::vector<std::string>{"enable_state"});
 }
 
-TEST(ScoutGolden, Decode13RcState) {
+TEST(ScoutCanGolden, Decode13RcState) {
   const auto r = decoded<RcState>(frame(0x241, {0xA6, 0x00, 0x64, 0x9C, 0x00, 0x00, 0x00, 0x05}));
   EXPECT_EQ(r.swa, RcSwitch::up);
   EXPECT_EQ(r.swb, RcSwitch::middle);
@@ -112,7 +112,7 @@ TEST(ScoutGolden, Decode13RcState) {
   EXPECT_EQ(r.count, 5);
 }
 
-TEST(ScoutGolden, Decode14Bms) {
+TEST(ScoutCanGolden, Decode14Bms) {
   const auto b = decoded<BmsState>(frame(0x361, {0x55, 0x64, 0x01, 0x04, 0xFF, 0xEC, 0x01, 0x0E}));
   EXPECT_EQ(b.soc_pct, 85);
   EXPECT_EQ(b.soh_pct, 100);
@@ -122,7 +122,7 @@ TEST(ScoutGolden, Decode14Bms) {
 }
 
 // The golden command frames decode back to the commands that made them.
-TEST(ScoutGolden, EncodedCommandsDecodeBack) {
+TEST(ScoutCanGolden, EncodedCommandsDecodeBack) {
   EXPECT_EQ(decoded<ControlModeCommand>(command(0x421, {0x01, 0, 0, 0, 0, 0, 0, 0})).mode, HostMode::can);
   EXPECT_EQ(decoded<MotionCommand>(command(0x111, {0xFE, 0xD4, 0xFE, 0x0C, 0, 0, 0, 0})), (MotionCommand{-0.3, -0.5}));
   EXPECT_EQ(decoded<LightCommand>(command(0x121, {0x01, 0x03, 0x1E, 0x03, 0x28, 0, 0, 0})).lights,
