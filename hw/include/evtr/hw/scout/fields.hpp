@@ -17,9 +17,9 @@ using FieldValue = std::variant<bool, std::int64_t, double, std::string, std::ve
 
 /// One named field of a decoded frame.
 struct Field {
-  std::string key;           ///< name with the unit as suffix ("linear_mps", "battery_v")
-  FieldValue value;          ///< the value in that unit
-  std::uint8_t hex_digits = 0;  ///< integers people read as bit sets: shown as 0x and this many digits (0: decimal)
+  std::string key;              ///< name with the unit as suffix ("linear_mps", "battery_v")
+  FieldValue value;             ///< the value in that unit
+  std::uint8_t hex_digits = 0;  ///< bit sets and codes: shown to people as 0x and this many digits (0: decimal)
 };
 
 /// The fields of a message, in frame order.
