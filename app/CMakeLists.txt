@@ -1,15 +1,25 @@
-# evtr_runtime: session wiring, config, snapshots, commands (used by the CLI, the GUI and the web server).
+# evtr_runtime: session wiring, config, the repeat pipeline and its drivers (used by the CLI, the GUI and
+# the web server). No plotting library: that is evtr_eval below.
 file(GLOB_RECURSE EVTR_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/runtime/src/*.cpp)
 add_library(evtr_runtime STATIC ${EVTR_RUNTIME_SOURCES})
 target_include_directories(evtr_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime/include)
-target_link_libraries(evtr_runtime PUBLIC evtr_core evtr_hw PRIVATE yaml-cpp::yaml-cpp fmt::fmt PkgConfig::PLPLOT nlohmann_json::nlohmann_json
+target_link_libraries(evtr_runtime PUBLIC evtr_core evtr_hw PRIVATE yaml-cpp::yaml-cpp fmt::fmt nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs evtr_warnings evtr_tuning)
+
+# evtr_eval: the evaluation suites, plots and reports (PLplot), so that the runtime the GUI and
+# the web server link has no plotting dependency.
+file(GLOB_RECURSE EVTR_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/eval/src/*.cpp)
+add_library(evtr_eval STATIC ${EVTR_EVAL_SOURCES})
+target_include_directories(evtr_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/eval/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/runtime/src)
+target_link_libraries(evtr_eval PUBLIC evtr_runtime PRIVATE fmt::fmt PkgConfig::PLPLOT nlohmann_json::nlohmann_json
+  evtr_warnings evtr_tuning)
 
 # The evtr command-line application (one binary, subcommands).
 file(GLOB EVTR_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(evtr ${EVTR_APP_SOURCES})
 target_include_directories(evtr PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(evtr PRIVATE evtr_runtime evtr_core evtr_hw CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(evtr PRIVATE evtr_eval evtr_runtime evtr_core evtr_hw CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_imgcodecs PkgConfig::FFTW3F evtr_warnings evtr_tuning)
 
 # `cmake --install BUILD --prefix P`: P/bin/evtr, with the shipped worlds and default configuration
