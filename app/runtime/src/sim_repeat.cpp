@@ -18,6 +18,7 @@
 
 #include "evtr/app/framing.hpp"
 #include "evtr/app/logs.hpp"
+#include "evtr/app/observer.hpp"
 #include "evtr/app/repeat_pipeline.hpp"
 #include "evtr/app/sim_runs.hpp"
 #include "evtr/frames/binning.hpp"
@@ -30,35 +31,6 @@ namespace evtr::app {
 namespace fs = std::filesystem;
 
 namespace {
-
-// The teach node nearest a position, searched around the previous answer (routes that pass
-// close to themselves must not jump to another stretch).
-class NodeTracker {
- public:
-  explicit NodeTracker(std::vector<Eigen::Vector2d> nodes) : nodes_(std::move(nodes)) {}
-  std::int64_t nearest(const Eigen::Vector2d& p) {
-    const auto n = static_cast<std::int64_t>(nodes_.size());
-    if (last_ < 0) {  // first query: the whole route
-      double best = 1e300;
-      for (std::int64_t i = 0; i < n; ++i)
-        if (const double d = (nodes_[static_cast<std::size_t>(i)] - p).squaredNorm(); d < best) best = d, last_ = i;
-      return last_;
-    }
-    const std::int64_t lo = std::max<std::int64_t>(0, last_ - kWindow), hi = std::min<std::int64_t>(n - 1, last_ + kWindow);
-    double best = 1e300;
-    std::int64_t arg = last_;
-    for (std::int64_t i = lo; i <= hi; ++i)
-      if (const double d = (nodes_[static_cast<std::size_t>(i)] - p).squaredNorm(); d < best) best = d, arg = i;
-    last_ = arg;
-    return arg;
-  }
-  void reset_to(std::int64_t i) { last_ = i; }
-
- private:
-  static constexpr std::int64_t kWindow = 25;
-  std::vector<Eigen::Vector2d> nodes_;
-  std::int64_t last_ = -1;
-};
 
 // A match in flight: started on a frame, completes at t_done.
 struct InFlight {
@@ -185,14 +157,6 @@ class SteppedMatching {
   OdometrySample prev_, cur_;
 };
 
-// The time budget of a repeat: three times the nominal drive and turn time, plus a minute.
-double repeat_budget_s(const SimRepeatOptions& options, const sim::Route& route, double route_len_m, double speed_mps) {
-  if (options.max_duration_s > 0) return options.max_duration_s;
-  double turns = 0.0;
-  for (const auto& st : route.steps) turns += st.is_turn ? std::fabs(st.turn_rad) : std::numbers::pi / 2;
-  return 3.0 * (route_len_m / speed_mps + turns / std::max(0.1, route.turn_radps)) + 60.0;
-}
-
 }  // namespace
 
 Result<SimMap> load_sim_map(const fs::path& dir) {
@@ -284,16 +248,6 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
     framer.emplace(std::move(*f));
   }
 
-  // The observer: ground truth, outside the pipeline. The taught path for the off-route bound (a
-  // robot that wanders this far from it, even in the open and even if it later comes back, would
-  // have needed an operator), and the teach node positions for the goal-index check.
-  auto teach_index = NearestPointIndex::make(positions(m.truth));
-  if (!teach_index) return std::unexpected(teach_index.error());
-  std::vector<Eigen::Vector2d> node_truth;
-  node_truth.reserve(m.map.nodes.size());
-  for (const MapNode& n : m.map.nodes) node_truth.push_back(position_at(m.truth, n.t_us));
-  NodeTracker tracker(node_truth);
-
   SimRepeatResult res;
   res.method = method_name(method);
   res.world = m.world.name;
@@ -303,15 +257,15 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   res.seed = options.seed;
   res.teach_truth = m.truth;
 
-  const double budget_s = repeat_budget_s(options, *route, std::max(0.2, m.map.length_m()), speed);
-  const TimeUs end_us = from_seconds(budget_s);
+  const double budget_s = repeat_budget_s(options.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed);
+  // The observer: ground truth, outside the pipeline.
+  auto observer_made = RepeatObserver::make(m, options.off_route_m, budget_s);
+  if (!observer_made) return std::unexpected(observer_made.error());
+  RepeatObserver& observer = *observer_made;
   const TimeUs period = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / options.control_rate_hz)));
   const double dt_s = to_seconds(period);
 
   SteppedMatching matching(pipe, options.latency, frame_size, uses_events(method) && config.match.subpixel, res);
-  RunOutcome outcome;
-  double goal_err_max = 0.0;
-  std::uint64_t goal_err_n = 0, goal_err_ok = 0;
   if (auto ok = pipe.start(sim.odometry().T_odom_base, 0); !ok) return std::unexpected(ok.error());
 
   double next_report = 0.0;
@@ -319,62 +273,12 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   VelocityCommand cmd{};
   while (true) {
     const OdometrySample& o = sim.odometry();
-    const bool started = pipe.start_node().has_value();
-    TrajectoryRow row;
-    row.t_us = sim.now_us();
-    row.odom = o.T_odom_base;
-    row.truth = sim.truth();
-    row.v_mps = cmd.v_mps;
-    row.w_radps = cmd.w_radps;
-    if (started) {
-      row.goal = static_cast<std::int64_t>(pipe.localiser().goal().index);
-      row.goal_odom = pipe.localiser().goal().T_odom_goal;
-      row.nearest = tracker.nearest(row.truth.t());
-      if (pipe.repeating()) {
-        // The robot is on the segment from goal k-1 to goal k: k-1 is its current node.
-        const double err = std::fabs(static_cast<double>(row.goal - 1 - row.nearest));
-        goal_err_max = std::max(goal_err_max, err);
-        ++goal_err_n;
-        if (err <= 1.0) ++goal_err_ok;
-      }
-    }
-    res.trajectory.push_back(row);
-
-    if (sim.collided()) {
-      outcome.collided = true;
-      res.detail = fmt::format("collision at t = {:.1f} s", to_seconds(sim.collision_us()));
-      break;
-    }
-    if (pipe.repeating() && options.off_route_m > 0.0) {
-      const double off = teach_index->nearest(row.truth.t()).distance_m;
-      if (off > options.off_route_m) {
-        outcome.off_route = true;
-        res.detail = fmt::format("left the taught path at t = {:.1f} s: {:.2f} m from it (bound {:.2f} m)", to_seconds(sim.now_us()), off,
-                                 options.off_route_m);
-        break;
-      }
-    }
-    if (pipe.state() == MissionState::finished) {
-      outcome.reached_end = true;
-      res.detail = "reached the end of the route";
-      break;
-    }
-    if (pipe.state() == MissionState::lost) {
-      outcome.lost = true;
-      res.detail = fmt::format("lost at t = {:.1f} s (best score below {:.2f} for {:.1f} m)", to_seconds(sim.now_us()),
-                               pipe.localiser().config().lost_score, pipe.localiser().config().lost_distance_m);
-      break;
-    }
-    if (t >= end_us) {
-      outcome.timed_out = true;
-      res.detail = fmt::format("timed out after {:.0f} s", budget_s);
-      break;
-    }
+    if (observer.step({sim.now_us(), o, sim.truth(), sim.collided(), sim.collision_us(), cmd}, pipe, res)) break;
 
     // The command for the next period.
     cmd = pipe.command(o, sim.now_us(), dt_s);
     if (pipe.refused()) {
-      outcome.lost = true;
+      observer.end({.lost = true});
       res.detail = pipe.reason();
       res.localisation_failed = true;
       break;
@@ -403,7 +307,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
         grays.pop_front();
       }
     }
-    if (matching.take_localised()) tracker.reset_to(-1);
+    if (matching.take_localised()) observer.on_localised();
     if (pipe.repeating()) {
       if (auto ok = matching.complete_until(t); !ok) return std::unexpected(ok.error());
       pipe.advance(cur.T_odom_base);
@@ -419,21 +323,10 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   res.start_node = pipe.start_node() ? static_cast<std::int64_t>(*pipe.start_node()) : -1;
   res.localisation = pipe.localisation();
 
-  std::vector<TrackSample> repeat_truth;
-  repeat_truth.reserve(res.trajectory.size());
-  for (const auto& r : res.trajectory) repeat_truth.push_back({r.t_us, r.truth.x_m, r.truth.y_m});
-  RunRecord rec;
-  rec.teach = m.truth;
-  rec.repeat = repeat_truth;
-  rec.outcome = outcome;
-  rec.corrections = matching.corrections;
-  rec.match_latencies_us = matching.latencies_us;
-  auto ev = evaluate_run(rec);
-  if (!ev) return std::unexpected(ev.error());
-  res.evaluation = std::move(*ev);
+  if (auto ok = evaluate(m, observer.outcome(), matching.corrections, matching.latencies_us, res); !ok)
+    return std::unexpected(ok.error());
   res.duration_s = to_seconds(sim.now_us());
-  res.goal_index_error_max = goal_err_max;
-  res.goal_index_within_one = goal_err_n > 0 ? static_cast<double>(goal_err_ok) / static_cast<double>(goal_err_n) : 0.0;
+  observer.summarise(res);
   res.best_rho_p50 = percentile_nearest_rank(matching.best_rhos, 50.0);
   res.best_score_p50 = percentile_nearest_rank(matching.best_scores, 50.0);
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

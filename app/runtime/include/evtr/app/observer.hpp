@@ -1,0 +1,82 @@
+#pragma once
+/// The ground-truth observer of a simulated repeat (DESIGN.md section 4): outside the pipeline,
+/// it records every control step (trajectory.csv), the goal-index error, and ends the run on
+/// collision, off_route, the pipeline's end states and the time budget. The stepped and the live
+/// drivers use the same one, so a run ends by the same rules whichever drives it.
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "evtr/app/repeat_pipeline.hpp"
+#include "evtr/app/sim_runs.hpp"
+#include "evtr/metrics/nearest.hpp"
+
+namespace evtr::app {
+
+/// The teach node nearest a position, searched around the previous answer (routes that pass
+/// close to themselves must not jump to another stretch).
+class NodeTracker {
+ public:
+  /// Over the teach nodes' ground-truth positions.
+  explicit NodeTracker(std::vector<Eigen::Vector2d> nodes) : nodes_(std::move(nodes)) {}
+  /// The nearest node (the whole route on the first query, a window around the last after).
+  std::int64_t nearest(const Eigen::Vector2d& p);
+  /// Searches the whole route again at the next query (after a relocalisation).
+  void reset() { last_ = -1; }
+
+ private:
+  static constexpr std::int64_t kWindow = 25;
+  std::vector<Eigen::Vector2d> nodes_;
+  std::int64_t last_ = -1;
+};
+
+/// What the observer sees at one control step.
+struct ObservedStep {
+  TimeUs t_us = 0;            ///< time of the step
+  OdometrySample odom;        ///< odometry now
+  Pose2 truth;                ///< ground truth now
+  bool collided = false;      ///< the simulator saw a collision
+  TimeUs collision_us = 0;    ///< when
+  VelocityCommand command;    ///< the command in force since the last step
+};
+
+/// The observer. Single-threaded: owned by the driver's control loop.
+class RepeatObserver {
+ public:
+  /// For a map, with the off-route bound (0: none) and the time budget.
+  static Result<RepeatObserver> make(const SimMap& map, double off_route_m, double budget_s);
+
+  /// Records a step into `res.trajectory` and checks whether the run ends here; true when it
+  /// does (outcome() and res.detail say why).
+  bool step(const ObservedStep& s, const RepeatPipeline& pipe, SimRepeatResult& res);
+  /// Global localisation (re)started the repeat: the node tracker searches the whole route again.
+  void on_localised() { tracker_.reset(); }
+  /// The run ends now for a reason of the driver's (refused start, aborted): sets the outcome.
+  void end(const RunOutcome& outcome) { outcome_ = outcome; }
+  /// How the run ended.
+  const RunOutcome& outcome() const noexcept { return outcome_; }
+  /// Fills res's goal-index error figures.
+  void summarise(SimRepeatResult& res) const;
+
+ private:
+  RepeatObserver(NearestPointIndex teach_index, NodeTracker tracker, double off_route_m, double budget_s)
+      : teach_index_(std::move(teach_index)), tracker_(std::move(tracker)), off_route_m_(off_route_m), budget_s_(budget_s) {}
+  NearestPointIndex teach_index_;
+  NodeTracker tracker_;
+  double off_route_m_ = 1.0;
+  double budget_s_ = 0.0;
+  RunOutcome outcome_;
+  double goal_err_max_ = 0.0;
+  std::uint64_t goal_err_n_ = 0, goal_err_ok_ = 0;
+};
+
+/// The default time budget of a repeat: three times the nominal drive and turn time, plus a
+/// minute (or max_duration_s when it is set).
+double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps);
+
+/// Turns a finished run's trajectory into res.evaluation (XTE against the teach, the summary).
+Result<void> evaluate(const SimMap& map, const RunOutcome& outcome, std::int64_t corrections,
+                      const std::vector<double>& latencies_us, SimRepeatResult& res);
+
+}  // namespace evtr::app

@@ -1,0 +1,125 @@
+#include "evtr/app/observer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "evtr/app/logs.hpp"
+
+namespace evtr::app {
+
+std::int64_t NodeTracker::nearest(const Eigen::Vector2d& p) {
+  const auto n = static_cast<std::int64_t>(nodes_.size());
+  if (last_ < 0) {  // first query: the whole route
+    double best = 1e300;
+    for (std::int64_t i = 0; i < n; ++i)
+      if (const double d = (nodes_[static_cast<std::size_t>(i)] - p).squaredNorm(); d < best) best = d, last_ = i;
+    return last_;
+  }
+  const std::int64_t lo = std::max<std::int64_t>(0, last_ - kWindow), hi = std::min<std::int64_t>(n - 1, last_ + kWindow);
+  double best = 1e300;
+  std::int64_t arg = last_;
+  for (std::int64_t i = lo; i <= hi; ++i)
+    if (const double d = (nodes_[static_cast<std::size_t>(i)] - p).squaredNorm(); d < best) best = d, arg = i;
+  last_ = arg;
+  return arg;
+}
+
+Result<RepeatObserver> RepeatObserver::make(const SimMap& m, double off_route_m, double budget_s) {
+  // The taught path (ground truth), for the off-route bound: a robot that wanders this far from
+  // it, even in the open and even if it later comes back, would have needed an operator.
+  auto teach_index = NearestPointIndex::make(positions(m.truth));
+  if (!teach_index) return std::unexpected(teach_index.error());
+  // Teach node positions in the world (ground truth at each node's time), for the goal-index check.
+  std::vector<Eigen::Vector2d> node_truth;
+  node_truth.reserve(m.map.nodes.size());
+  for (const MapNode& n : m.map.nodes) node_truth.push_back(position_at(m.truth, n.t_us));
+  return RepeatObserver(std::move(*teach_index), NodeTracker(std::move(node_truth)), off_route_m, budget_s);
+}
+
+bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, SimRepeatResult& res) {
+  TrajectoryRow row;
+  row.t_us = s.t_us;
+  row.odom = s.odom.T_odom_base;
+  row.truth = s.truth;
+  row.v_mps = s.command.v_mps;
+  row.w_radps = s.command.w_radps;
+  if (pipe.start_node()) {
+    row.goal = static_cast<std::int64_t>(pipe.localiser().goal().index);
+    row.goal_odom = pipe.localiser().goal().T_odom_goal;
+    row.nearest = tracker_.nearest(row.truth.t());
+    if (pipe.repeating()) {
+      // The robot is on the segment from goal k-1 to goal k: k-1 is its current node.
+      const double err = std::fabs(static_cast<double>(row.goal - 1 - row.nearest));
+      goal_err_max_ = std::max(goal_err_max_, err);
+      ++goal_err_n_;
+      if (err <= 1.0) ++goal_err_ok_;
+    }
+  }
+  res.trajectory.push_back(row);
+
+  if (s.collided) {
+    outcome_.collided = true;
+    res.detail = fmt::format("collision at t = {:.1f} s", to_seconds(s.collision_us));
+    return true;
+  }
+  if (pipe.repeating() && off_route_m_ > 0.0) {
+    const double off = teach_index_.nearest(row.truth.t()).distance_m;
+    if (off > off_route_m_) {
+      outcome_.off_route = true;
+      res.detail = fmt::format("left the taught path at t = {:.1f} s: {:.2f} m from it (bound {:.2f} m)", to_seconds(s.t_us), off,
+                               off_route_m_);
+      return true;
+    }
+  }
+  if (pipe.state() == MissionState::finished) {
+    outcome_.reached_end = true;
+    res.detail = "reached the end of the route";
+    return true;
+  }
+  if (pipe.state() == MissionState::lost) {
+    outcome_.lost = true;
+    res.detail = fmt::format("lost at t = {:.1f} s (best score below {:.2f} for {:.1f} m)", to_seconds(s.t_us),
+                             pipe.localiser().config().lost_score, pipe.localiser().config().lost_distance_m);
+    return true;
+  }
+  if (s.t_us >= from_seconds(budget_s_)) {
+    outcome_.timed_out = true;
+    res.detail = fmt::format("timed out after {:.0f} s", budget_s_);
+    return true;
+  }
+  return false;
+}
+
+void RepeatObserver::summarise(SimRepeatResult& res) const {
+  res.goal_index_error_max = goal_err_max_;
+  res.goal_index_within_one = goal_err_n_ > 0 ? static_cast<double>(goal_err_ok_) / static_cast<double>(goal_err_n_) : 0.0;
+}
+
+double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps) {
+  if (max_duration_s > 0) return max_duration_s;
+  double turns = 0.0;
+  for (const auto& st : route.steps) turns += st.is_turn ? std::fabs(st.turn_rad) : std::numbers::pi / 2;
+  return 3.0 * (route_len_m / speed_mps + turns / std::max(0.1, route.turn_radps)) + 60.0;
+}
+
+Result<void> evaluate(const SimMap& m, const RunOutcome& outcome, std::int64_t corrections,
+                      const std::vector<double>& latencies_us, SimRepeatResult& res) {
+  std::vector<TrackSample> repeat_truth;
+  repeat_truth.reserve(res.trajectory.size());
+  for (const auto& r : res.trajectory) repeat_truth.push_back({r.t_us, r.truth.x_m, r.truth.y_m});
+  RunRecord rec;
+  rec.teach = m.truth;
+  rec.repeat = repeat_truth;
+  rec.outcome = outcome;
+  rec.corrections = corrections;
+  rec.match_latencies_us = latencies_us;
+  auto ev = evaluate_run(rec);
+  if (!ev) return std::unexpected(ev.error());
+  res.evaluation = std::move(*ev);
+  return {};
+}
+
+}  // namespace evtr::app
