@@ -41,6 +41,7 @@ void register_all(CLI::App& app, Registry& registry) {
   register_sim(app, registry);
   register_map(app, registry);
   register_eval(app, registry);
+  register_live(app, registry);
   register_can(app, registry);
 }
 

@@ -46,6 +46,7 @@ void register_config(CLI::App& app, Registry& registry);   ///< evtr config
 void register_sim(CLI::App& app, Registry& registry);      ///< evtr sim render / record
 void register_map(CLI::App& app, Registry& registry);      ///< evtr map info / validate / build
 void register_eval(CLI::App& app, Registry& registry);     ///< evtr eval (open-loop replay of a recorded repeat)
+void register_live(CLI::App& app, Registry& registry);     ///< evtr repeat (the live runtime, headless)
 void register_can(CLI::App& app, Registry& registry);      ///< evtr can decode (candump logs of the Scout Mini)
 /// evtr bench sim: call with the `bench` subcommand (app/src/cmd_sim.cpp).
 void register_bench_sim(CLI::App& bench, Registry& registry);

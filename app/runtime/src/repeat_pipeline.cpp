@@ -143,6 +143,20 @@ Result<void> RepeatPipeline::resume(const Pose2& T_odom_base, TimeUs t_us) {
   return begin_localising({around.begin(), around.end()}, false, T_odom_base, t_us);
 }
 
+Result<void> RepeatPipeline::operate(MissionEvent event, const Pose2& T_odom_base, TimeUs t_us) {
+  if (event == MissionEvent::resume && mission_.state() == MissionState::lost) return resume(T_odom_base, t_us);
+  const bool resuming = event == MissionEvent::resume;
+  if (auto ok = mission_.handle(event); !ok) return std::unexpected(ok.error());
+  // The controllers start again from rest (the base stood still while paused or stopped).
+  polar_.reset();
+  smc_.reset();
+  if (event == MissionEvent::estop) reason_ = "e-stop: latched until reset";
+  else if (event == MissionEvent::pause) reason_ = "paused by the operator";
+  else if (event == MissionEvent::abort) reason_ = "aborted by the operator";
+  else if (resuming || event == MissionEvent::reset) reason_.clear();
+  return {};
+}
+
 Result<void> RepeatPipeline::begin_localising(std::vector<std::uint32_t> candidates, bool whole_route, const Pose2& T_odom_base,
                                               TimeUs t_us) {
   auto global = GlobalLocaliser::make(std::move(candidates), localiser_.nodes().size(),

@@ -1,0 +1,43 @@
+#pragma once
+/// The runtime's typed commands (DESIGN.md section 4, docs/runtime.md): front-ends (the CLI, and
+/// later the web server and the GUI) send these into one queue; the control thread carries them
+/// out in order. Which are allowed depends on the mission state.
+
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include "evtr/repeat/mission.hpp"
+
+namespace evtr::app {
+
+/// Pause the repeat: the robot stops, the goal is kept.
+struct PauseCommand {};
+/// Resume a paused repeat, or a lost one (which relocalises first).
+struct ResumeCommand {};
+/// Stop what is running; the mission goes back to idle (a repeat ends as "aborted").
+struct AbortCommand {};
+/// Emergency stop: the robot stops at once; latched until reset.
+struct EStopCommand {};
+/// Clear an e-stop or a finished mission.
+struct ResetCommand {};
+/// Drive by hand (when no repeat drives): expires after the teleop timeout unless repeated.
+struct TeleopCommand {
+  double v_mps = 0.0;    ///< forward speed
+  double w_radps = 0.0;  ///< yaw rate
+};
+
+/// One command.
+using RuntimeCommand = std::variant<PauseCommand, ResumeCommand, AbortCommand, EStopCommand, ResetCommand, TeleopCommand>;
+
+/// "pause", "resume", "abort", "estop", "reset", "teleop".
+std::string_view command_name(const RuntimeCommand& command) noexcept;
+
+/// The commands a repeat runtime accepts in `state`, by name (front-ends grey out the others).
+std::vector<std::string> allowed_commands(MissionState state);
+
+/// True when `command` is allowed in `state`.
+bool command_allowed(const RuntimeCommand& command, MissionState state);
+
+}  // namespace evtr::app

@@ -1,0 +1,84 @@
+#pragma once
+/// The runtime's snapshot (DESIGN.md section 4, docs/runtime.md): everything a front-end shows,
+/// published as an immutable value (shared_ptr<const>) at the control rate, so that readers on
+/// any thread never touch the objects that make it.
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "evtr/app/queues.hpp"
+#include "evtr/common/pose.hpp"
+#include "evtr/control/robot_base.hpp"
+#include "evtr/match/matcher.hpp"
+#include "evtr/repeat/localiser.hpp"
+#include "evtr/repeat/mission.hpp"
+
+namespace evtr::app {
+
+/// The latest match, as the localiser used it.
+struct MatchSnapshot {
+  TimeUs frame_us = 0;                 ///< time of the frame
+  TimeUs t_us = 0;                     ///< time the match was applied
+  double latency_us = 0.0;             ///< compute time
+  std::vector<std::uint32_t> nodes;    ///< the window's nodes
+  std::vector<CandidateMatch> matches; ///< one per node: offset, rho, score, angle
+  Correction correction;               ///< what the localiser did (u, dtheta, drho, ...)
+};
+
+/// One line of the warnings ring.
+struct LogLine {
+  TimeUs t_us = 0;       ///< when
+  std::string level;     ///< "warn", "error"
+  std::string message;   ///< the message
+};
+
+/// Everything a front-end shows. Immutable once published.
+struct RuntimeSnapshot {
+  std::uint64_t seq = 0;                 ///< publish counter
+  TimeUs t_us = 0;                       ///< runtime time (simulated time in the simulator)
+  MissionState state = MissionState::idle;  ///< the mission
+  std::string reason;                    ///< why it is in that state ("lost: ...", "paused by the operator")
+  std::vector<std::string> allowed;      ///< commands allowed now
+  OdometrySample odometry;               ///< newest odometry
+  std::optional<Pose2> truth;            ///< ground truth (simulator only)
+  std::int64_t goal = -1;                ///< goal node (-1 before the start)
+  std::size_t nodes = 0;                 ///< map nodes
+  VelocityCommand command;               ///< the command sent to the base
+  std::optional<MatchSnapshot> match;    ///< the latest applied match
+  double event_rate_hz = 0.0;            ///< camera events per second (recent)
+  double frame_rate_hz = 0.0;            ///< frames per second (recent)
+  double correction_rate_hz = 0.0;       ///< applied corrections per second (recent)
+  double match_latency_p50_us = 0.0;     ///< over the recent matches
+  double match_latency_p99_us = 0.0;     ///< see match_latency_p50_us
+  double realtime_factor = 1.0;          ///< simulated seconds per second (1 on devices)
+  std::vector<QueueStats> queues;        ///< every queue's depth and drops
+  std::string camera;                    ///< camera status ("sim: ok")
+  std::string base;                      ///< base status
+  bool teleop_active = false;            ///< a teleop command is in force
+  std::vector<LogLine> log;              ///< recent warnings and errors (newest last)
+};
+
+/// Holds the newest snapshot. Thread-safe: one publisher, any number of readers.
+class SnapshotBoard {
+ public:
+  /// Replaces the snapshot.
+  void publish(std::shared_ptr<const RuntimeSnapshot> s) {
+    std::lock_guard lock(mutex_);
+    current_ = std::move(s);
+  }
+  /// The newest snapshot (never null once the runtime has published).
+  std::shared_ptr<const RuntimeSnapshot> get() const {
+    std::lock_guard lock(mutex_);
+    return current_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::shared_ptr<const RuntimeSnapshot> current_ = std::make_shared<RuntimeSnapshot>();
+};
+
+}  // namespace evtr::app

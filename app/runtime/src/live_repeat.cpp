@@ -1,0 +1,488 @@
+// The live driver: three threads over one RepeatPipeline (docs/runtime.md).
+//   source:  steps the simulator to the clock, frames its events, puts each frame in `frames_`
+//            (NewestSlot: the matcher only ever wants the newest frame).
+//   matcher: takes the newest frame; localises with it or matches it against the window, then
+//            applies the match at the odometry pose and time of its completion.
+//   control: the caller's thread, at control_rate_hz: operator commands, the observer, the
+//            pipeline's command, the safety rules, the base, the snapshot.
+// pipe_mutex_ guards the pipeline, the observer, the result and the latest match; the matcher's
+// compute runs outside it, so the control loop never waits for a match.
+#include "evtr/app/live_repeat.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+
+#include <fmt/format.h>
+
+#include "evtr/app/framing.hpp"
+#include "evtr/app/observer.hpp"
+#include "evtr/app/repeat_pipeline.hpp"
+#include "evtr/common/log.hpp"
+#include "evtr/control/velocity_limits.hpp"
+#include "evtr/frames/binning.hpp"
+#include "evtr/hw/sim/live_sim.hpp"
+#include "evtr/metrics/summary.hpp"
+#include "run_io.hpp"
+
+namespace evtr::app {
+
+namespace {
+
+// A frame on its way from the source thread to the matcher.
+struct FramePacket {
+  BinaryFrame frame;
+  TimeUs t_us = 0;   // frame time (simulated)
+  Pose2 pose;        // odometry at that time
+};
+
+// The most recent match latencies, for the snapshot's p50 / p99.
+class LatencyWindow {
+ public:
+  void add(double us) {
+    if (v_.size() == kSize) v_.pop_front();
+    v_.push_back(us);
+  }
+  double percentile(double p) const {
+    std::vector<double> c(v_.begin(), v_.end());
+    return percentile_nearest_rank(c, p);
+  }
+
+ private:
+  static constexpr std::size_t kSize = 512;
+  std::deque<double> v_;
+};
+
+// A rate over the last second of a counter that only grows.
+class Rate {
+ public:
+  double update(std::uint64_t count, TimeUs t_us) {
+    if (t0_ < 0) t0_ = t_us, n0_ = count;
+    if (t_us - t0_ >= 1'000'000) {
+      rate_ = static_cast<double>(count - n0_) / to_seconds(t_us - t0_);
+      t0_ = t_us;
+      n0_ = count;
+    }
+    return rate_;
+  }
+
+ private:
+  TimeUs t0_ = -1;
+  std::uint64_t n0_ = 0;
+  double rate_ = 0.0;
+};
+
+}  // namespace
+
+Result<void> check(const LiveRepeatOptions& o) {
+  if (auto ok = check_repeat_options(o.run); !ok) return ok;
+  if (!(o.control_rate_hz >= 1.0 && o.control_rate_hz <= 1000.0))
+    return fail(ErrorCode::invalid_argument, "--control-rate: must be 1..1000 Hz");
+  if (!(o.teleop_timeout_s > 0.0)) return fail(ErrorCode::invalid_argument, "teleop_timeout_s: must be > 0");
+  if (!(o.match_slow_s > 0.0 && o.match_stop_s >= o.match_slow_s))
+    return fail(ErrorCode::invalid_argument, "match_stop_s: must be >= match_slow_s > 0");
+  return {};
+}
+
+struct LiveRepeat::Impl {
+  Impl(const SimMap& m, const Config& c, const LiveRepeatOptions& o, const Clock& k, RepeatPipeline p, RepeatObserver obs,
+       std::unique_ptr<sim::LiveSim> s, std::optional<MapFramer> f)
+      : map(m), config(c), options(o), clock(k), pipe(std::move(p)), observer(std::move(obs)), live(std::move(s)),
+        framer(std::move(f)),
+        frames("frames", FramePacket{BinaryFrame{m.map.parameters.frame.width, m.map.parameters.frame.height,
+                                                 std::vector<std::uint8_t>(static_cast<std::size_t>(m.map.parameters.frame.width) *
+                                                                           static_cast<std::size_t>(m.map.parameters.frame.height))},
+                                     0, {}}),
+        commands("commands", 256) {}
+
+  void source_loop();
+  void matcher_loop();
+  void handle(const RuntimeCommand& c, TimeUs t_us, const Pose2& pose);
+  void warn(TimeUs t_us, std::string message);
+  std::shared_ptr<const RuntimeSnapshot> make_snapshot(TimeUs t_us, const OdometrySample& o, const sim::SimTruth& truth);
+
+  const SimMap& map;
+  const Config& config;
+  LiveRepeatOptions options;
+  const Clock& clock;
+
+  std::mutex pipe_mutex;  // guards pipe, observer, res, latest, latencies, log, failure
+  RepeatPipeline pipe;
+  RepeatObserver observer;
+  SimRepeatResult res;
+  std::optional<MatchSnapshot> latest;
+  LatencyWindow latencies;
+  std::vector<double> all_latencies_us, best_rhos, best_scores;
+  std::int64_t corrections = 0;
+  std::deque<LogLine> log;
+  std::optional<Error> failure;
+
+  std::unique_ptr<sim::LiveSim> live;  // stepped by the source thread only
+  std::optional<MapFramer> framer;     // source thread only (none for odometry only)
+  NewestSlot<FramePacket> frames;
+  DropRing<RuntimeCommand> commands;
+  std::atomic<bool> cancel{false};
+  std::atomic<std::uint64_t> events{0}, frames_made{0};
+  std::atomic<TimeUs> last_match_us{0};
+  // The source thread steps the world at most to control_until_us: the end of the control period
+  // whose command the base has. So every period runs with its own command, and a control loop
+  // that falls behind slows the simulated clock rather than leaving a command in force too long.
+  std::atomic<TimeUs> control_until_us{0};
+  std::mutex sync_mutex;  // with sync_cv: wakes the source and the control loop for each other
+  std::condition_variable sync_cv;
+
+  // Control loop only.
+  VelocityCommand sent{};
+  TimeUs teleop_at_us = -1;
+  VelocityCommand teleop{};
+  Rate event_rate, frame_rate, correction_rate;
+  std::uint64_t seq = 0;
+  TimeUs clock0_us = 0, sim0_us = 0;
+};
+
+LiveRepeat::LiveRepeat(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+LiveRepeat::~LiveRepeat() = default;
+
+Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Config& config, const LiveRepeatOptions& o,
+                                                     const Clock& clock) {
+  if (auto ok = check(o); !ok) return std::unexpected(ok.error());
+  if (uses_gray(o.run.method))
+    return fail(ErrorCode::unsupported, fmt::format("--method {}: the live driver frames events only (the NCC baselines run in `evtr sim repeat`)",
+                                                    method_name(o.run.method)));
+  const sim::Route* route = m.world.find_route(m.route);
+  if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
+  const double speed = o.run.speed_mps > 0.0 ? o.run.speed_mps : m.teach_speed_mps;
+  sim::SimConfig sc;
+  sc.seed = o.run.seed;
+  sc.events = uses_events(o.run.method);  // odometry only: no camera
+  sc.gray = false;
+  if (o.run.odom_scale) sc.robot.odom_scale = *o.run.odom_scale;
+
+  RepeatPipelineOptions po;
+  po.method = o.run.method;
+  po.speed_mps = speed;
+  po.global_localisation = o.run.global_localisation;
+  po.localise_speed_mps = o.run.localise_speed_mps;
+  po.localise_min_m = o.run.localise_min_m;
+  po.localise_max_m = o.run.localise_max_m;
+  po.localise_step_m = o.run.localise_step_m;
+  po.global_margin = o.run.global_margin;
+  po.T_base_camera = sc.camera.T_base_camera();
+  po.gray_rate_hz = sc.gray_rate_hz;
+  auto frames = load_method_frames(m.map, m.dir, o.run.method);
+  if (!frames) return std::unexpected(frames.error());
+  auto pipe = RepeatPipeline::make(m.map, *frames, config, po);
+  if (!pipe) return std::unexpected(pipe.error());
+  auto observer = RepeatObserver::make(m, o.run.off_route_m,
+                                       repeat_budget_s(o.run.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed));
+  if (!observer) return std::unexpected(observer.error());
+  auto sim = sim::Simulator::make(m.world, sc, o.run.start.value_or(route->start));
+  if (!sim) return std::unexpected(sim.error());
+  auto binning = Binning::make(sc.sensor, m.map.parameters.binning);
+  if (!binning) return std::unexpected(binning.error());
+  if (binning->frame() != m.map.parameters.frame) return fail(ErrorCode::format, "map: frame size does not match the simulated sensor");
+  std::optional<MapFramer> framer;
+  if (uses_events(o.run.method)) {
+    auto made = MapFramer::make(m.map.parameters, *binning,
+                                o.run.method == RepeatMethod::event_time ? FrameWindow::time : FrameWindow::count);
+    if (!made) return std::unexpected(made.error());
+    framer.emplace(std::move(*made));
+  }
+  auto impl = std::make_unique<Impl>(m, config, o, clock, std::move(*pipe), std::move(*observer),
+                                     std::make_unique<sim::LiveSim>(std::move(*sim)), std::move(*framer));
+  impl->res.method = method_name(o.run.method);
+  impl->res.world = m.world.name;
+  impl->res.route = m.route;
+  impl->res.speed_mps = speed;
+  impl->res.teach_speed_mps = m.teach_speed_mps;
+  impl->res.seed = o.run.seed;
+  impl->res.teach_truth = m.truth;
+  return std::unique_ptr<LiveRepeat>(new LiveRepeat(std::move(impl)));
+}
+
+void LiveRepeat::post(RuntimeCommand command) {
+  if (!impl_->commands.push(std::move(command)))
+    logger("runtime")->warn("command queue full: {} dropped", command_name(command));
+}
+
+void LiveRepeat::Impl::warn(TimeUs t_us, std::string message) {
+  logger("runtime")->warn("{}", message);
+  if (log.size() >= 64) log.pop_front();
+  log.push_back({t_us, "warn", std::move(message)});
+}
+
+// Simulated time follows the clock. When the simulator cannot keep up, its time (the time every
+// other part of the runtime uses) falls behind the clock: physics is never skipped, and the
+// snapshot shows the real-time factor.
+void LiveRepeat::Impl::source_loop() {
+  FramePacket pkt = {BinaryFrame{map.map.parameters.frame.width, map.map.parameters.frame.height,
+                                 std::vector<std::uint8_t>(static_cast<std::size_t>(map.map.parameters.frame.width) *
+                                                           static_cast<std::size_t>(map.map.parameters.frame.height))},
+                     0, {}};
+  const auto sink = [&](std::span<const Event> ev, const OdometrySample& before, const OdometrySample& after) {
+    events.fetch_add(ev.size(), std::memory_order_relaxed);
+    while (framer && !ev.empty()) {
+      ev = ev.subspan(framer->push(ev));
+      if (!framer->frame_ready()) continue;
+      const FrameView f = framer->frame();
+      std::copy_n(f.data, pkt.frame.data.size(), pkt.frame.data.begin());
+      pkt.t_us = framer->frame_time_us();
+      pkt.pose = detail::interpolate(before, after, pkt.t_us);
+      frames.put_swap(pkt);
+      frames_made.fetch_add(1, std::memory_order_relaxed);
+    }
+  };
+  constexpr TimeUs kChunkUs = 5'000;
+  while (!cancel.load(std::memory_order_relaxed)) {
+    const TimeUs limit = control_until_us.load(std::memory_order_acquire);
+    const TimeUs real = sim0_us + (clock.now_us() - clock0_us);
+    const TimeUs now = live->now_us();
+    const TimeUs target = std::min(real, limit);
+    if (now < target) {
+      live->step_to(std::min(target, now + kChunkUs), sink);
+      sync_cv.notify_all();
+      continue;
+    }
+    if (limit <= real) {  // waiting for the control loop's next command
+      std::unique_lock lock(sync_mutex);
+      sync_cv.wait_for(lock, std::chrono::milliseconds(10),
+                       [&] { return control_until_us.load() != limit || cancel.load(); });
+    } else {  // ahead of real time
+      clock.wait_until(clock0_us + (std::min(limit, now + kChunkUs) - sim0_us), cancel);
+    }
+  }
+}
+
+void LiveRepeat::Impl::matcher_loop() {
+  FramePacket pkt = {BinaryFrame{map.map.parameters.frame.width, map.map.parameters.frame.height,
+                                 std::vector<std::uint8_t>(static_cast<std::size_t>(map.map.parameters.frame.width) *
+                                                           static_cast<std::size_t>(map.map.parameters.frame.height))},
+                     0, {}};
+  std::vector<std::uint32_t> window;
+  std::vector<CandidateMatch> matches;
+  const bool subpixel = config.match.subpixel;
+  while (!cancel.load(std::memory_order_relaxed)) {
+    if (!frames.take_swap(pkt, std::chrono::milliseconds(20))) continue;
+    const RepeatFrame frame{pkt.frame.view(), nullptr, pkt.t_us};
+    {
+      std::lock_guard lock(pipe_mutex);
+      if (pipe.localising()) {
+        if (auto ok = pipe.localise(frame, pkt.pose); !ok) failure = ok.error();
+        if (pipe.repeating()) {
+          observer.on_localised();
+          last_match_us.store(pkt.t_us);
+        }
+        continue;
+      }
+      if (!pipe.repeating()) continue;
+      const auto w = pipe.window();
+      window.assign(w.begin(), w.end());
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    auto ok = pipe.matcher().match(frame, window, matches);
+    const double took_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    auto odom = live->base().odometry();
+    const TimeUs t_c = live->now_us();
+    std::lock_guard lock(pipe_mutex);
+    if (!ok) {
+      failure = ok.error();
+      continue;
+    }
+    ++res.matches;
+    if (!matches.empty()) {  // the frame statistics of result.json
+      const auto best = std::max_element(matches.begin(), matches.end(),
+                                         [](const CandidateMatch& x, const CandidateMatch& y) { return x.score < y.score; });
+      best_rhos.push_back(best->rho);
+      best_scores.push_back(best->score);
+    }
+    latencies.add(took_us);
+    all_latencies_us.push_back(took_us);
+    last_match_us.store(t_c);
+    const AppliedMatch a = pipe.apply(window, matches, odom ? odom->T_odom_base : pkt.pose, t_c);
+    if (!a.used) continue;
+    latest = MatchSnapshot{pkt.t_us, t_c, took_us, a.window, {a.matches.begin(), a.matches.end()}, a.correction};
+    if (!a.correction.applied) continue;
+    ++corrections;
+    CorrectionRow row{pkt.t_us, t_c, took_us, a.goal, a.correction, {}};
+    for (std::size_t i = 0; i < a.window.size(); ++i)
+      row.candidates.push_back({a.window[i], subpixel ? a.matches[i].offset_subpx : a.matches[i].offset_px * 1.0,
+                                a.matches[i].score, a.matches[i].rho});
+    res.corrections.push_back(std::move(row));
+  }
+}
+
+void LiveRepeat::Impl::handle(const RuntimeCommand& c, TimeUs t_us, const Pose2& pose) {
+  const MissionState s = pipe.state();
+  if (!command_allowed(c, s)) {
+    warn(t_us, fmt::format("{} refused: not allowed while {}", command_name(c), to_string(s)));
+    return;
+  }
+  if (const auto* t = std::get_if<TeleopCommand>(&c)) {
+    teleop = {t->v_mps, t->w_radps};
+    teleop_at_us = t_us;
+    return;
+  }
+  const MissionEvent e = std::holds_alternative<PauseCommand>(c)    ? MissionEvent::pause
+                         : std::holds_alternative<ResumeCommand>(c) ? MissionEvent::resume
+                         : std::holds_alternative<AbortCommand>(c)  ? MissionEvent::abort
+                         : std::holds_alternative<EStopCommand>(c)  ? MissionEvent::estop
+                                                                    : MissionEvent::reset;
+  if (auto ok = pipe.operate(e, pose, t_us); !ok) warn(t_us, ok.error().message);
+  if (e == MissionEvent::estop || e == MissionEvent::abort) teleop_at_us = -1;
+}
+
+std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_us, const OdometrySample& o,
+                                                                       const sim::SimTruth& truth) {
+  auto s = std::make_shared<RuntimeSnapshot>();
+  s->seq = ++seq;
+  s->t_us = t_us;
+  s->state = pipe.state();
+  s->reason = pipe.reason();
+  s->allowed = allowed_commands(s->state);
+  s->odometry = o;
+  s->truth = truth.T_world_base;
+  s->goal = pipe.start_node() ? static_cast<std::int64_t>(pipe.localiser().goal().index) : -1;
+  s->nodes = map.map.nodes.size();
+  s->command = sent;
+  s->match = latest;
+  s->event_rate_hz = event_rate.update(events.load(), t_us);
+  s->frame_rate_hz = frame_rate.update(frames_made.load(), t_us);
+  s->correction_rate_hz = correction_rate.update(static_cast<std::uint64_t>(corrections), t_us);
+  s->match_latency_p50_us = latencies.percentile(50.0);
+  s->match_latency_p99_us = latencies.percentile(99.0);
+  const TimeUs wall = clock.now_us() - clock0_us;
+  s->realtime_factor = wall > 0 ? static_cast<double>(t_us - sim0_us) / static_cast<double>(wall) : 1.0;
+  s->queues = {frames.stats(), commands.stats()};
+  s->camera = framer ? "sim: ok" : "none (odometry only)";
+  s->base = truth.collided ? "sim: collided" : "sim: ok";
+  s->teleop_active = teleop_at_us >= 0;
+  s->log.assign(log.begin(), log.end());
+  return s;
+}
+
+Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
+  Impl& m = *impl_;
+  const auto wall0 = std::chrono::steady_clock::now();
+  const TimeUs period_us = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / m.options.control_rate_hz)));
+  m.clock0_us = m.clock.now_us();
+  m.sim0_us = m.live->now_us();
+  {
+    auto o = m.live->base().odometry();
+    if (!o) return std::unexpected(o.error());
+    std::lock_guard lock(m.pipe_mutex);
+    if (auto ok = m.pipe.start(o->T_odom_base, m.sim0_us); !ok) return std::unexpected(ok.error());
+  }
+  std::jthread source([&] { m.source_loop(); });
+  std::jthread matcher([&] { m.matcher_loop(); });
+  struct Stop {  // the threads end whichever way the loop is left
+    Impl& m;
+    ~Stop() {
+      m.cancel.store(true);
+      m.frames.close();
+    }
+  } stop{m};
+
+  const VelocityLimits& limits = m.config.control.limits;
+  const bool matches = m.options.run.method != RepeatMethod::odom;
+  double next_report = 0.0;
+  const double dt_s = to_seconds(period_us);
+  m.control_until_us.store(m.sim0_us);
+  for (TimeUs t = m.sim0_us;; t += period_us) {
+    {  // the control loop runs on the simulated clock: tick when the world has reached t
+      std::unique_lock lock(m.sync_mutex);
+      while (m.live->now_us() < t) m.sync_cv.wait_for(lock, std::chrono::milliseconds(10));
+    }
+    auto odom = m.live->base().odometry();
+    if (!odom) return std::unexpected(odom.error());
+    const sim::SimTruth truth = m.live->truth();
+    VelocityCommand cmd{};
+    bool ended = false;
+    {
+      std::lock_guard lock(m.pipe_mutex);
+      if (m.failure) return std::unexpected(*m.failure);
+      while (auto c = m.commands.pop(std::chrono::microseconds(0))) m.handle(*c, t, odom->T_odom_base);
+      ended = m.observer.step({t, *odom, truth.T_world_base, truth.collided, truth.collision_us, m.sent}, m.pipe, m.res);
+      if (!ended && m.options.interrupt != nullptr && m.options.interrupt->load()) {  // Ctrl-C: outputs complete, "aborted"
+        if (command_allowed(AbortCommand{}, m.pipe.state())) (void)m.pipe.operate(MissionEvent::abort, odom->T_odom_base, t);
+        m.observer.end({.aborted = true});
+        m.res.detail = fmt::format("aborted (interrupted) at t = {:.1f} s", to_seconds(t));
+        ended = true;
+      }
+      if (!ended && m.pipe.state() == MissionState::idle) {  // aborted, or the start refused
+        m.observer.end(m.pipe.refused() ? RunOutcome{.lost = true} : RunOutcome{.aborted = true});
+        m.res.detail = m.pipe.reason();
+        m.res.localisation_failed = m.pipe.refused();
+        ended = true;
+      }
+      if (!ended) {
+        cmd = m.pipe.command(*odom, t, dt_s);
+        if (m.pipe.refused()) {
+          m.observer.end({.lost = true});
+          m.res.detail = m.pipe.reason();
+          m.res.localisation_failed = true;
+          ended = true;
+        }
+        m.pipe.advance(odom->T_odom_base);
+      }
+      // Safety. Teleop drives only when the pipeline does not, and only while it is fresh.
+      if (m.teleop_at_us >= 0 && t - m.teleop_at_us > from_seconds(m.options.teleop_timeout_s))
+        m.teleop_at_us = -1;
+      if (m.teleop_at_us >= 0 && command_allowed(TeleopCommand{}, m.pipe.state())) cmd = m.teleop;
+      if (m.pipe.repeating() && matches) {
+        const double stale_s = to_seconds(t - m.last_match_us.load());
+        if (stale_s > m.options.match_stop_s) {
+          if (cmd.v_mps != 0.0 || cmd.w_radps != 0.0)
+            m.warn(t, fmt::format("no fresh match for {:.1f} s: stopped", stale_s));
+          cmd = {};
+        } else if (stale_s > m.options.match_slow_s) {
+          cmd.v_mps *= 0.5;
+          cmd.w_radps *= 0.5;
+        }
+      }
+      if (m.pipe.state() == MissionState::estop) cmd = {};
+      cmd = clamp_command(cmd, m.sent, dt_s, limits);
+      if (ended) cmd = {};
+    }
+    if (auto ok = m.live->base().command(cmd); !ok && !truth.collided) return std::unexpected(ok.error());
+    m.sent = cmd;
+    m.control_until_us.store(t + period_us, std::memory_order_release);
+    m.sync_cv.notify_all();
+    {
+      std::lock_guard lock(m.pipe_mutex);
+      board_.publish(m.make_snapshot(t, *odom, truth));
+      if (progress && m.pipe.start_node()) {
+        const double frac = static_cast<double>(m.pipe.localiser().goal().index) / static_cast<double>(m.map.map.nodes.size());
+        if (frac >= next_report) {
+          progress(frac);
+          next_report = frac + 0.01;
+        }
+      }
+    }
+    if (ended) break;
+  }
+  m.cancel.store(true);
+  m.frames.close();
+  source.join();
+  matcher.join();
+
+  std::lock_guard lock(m.pipe_mutex);
+  m.res.start_node = m.pipe.start_node() ? static_cast<std::int64_t>(*m.pipe.start_node()) : -1;
+  m.res.localisation = m.pipe.localisation();
+  m.res.frames = m.frames_made.load();
+  m.res.skipped_frames = m.frames.stats().dropped;
+  if (auto ok = evaluate(m.map, m.observer.outcome(), m.corrections, m.all_latencies_us, m.res); !ok)
+    return std::unexpected(ok.error());
+  m.res.duration_s = to_seconds(m.live->now_us() - m.sim0_us);
+  m.res.best_rho_p50 = percentile_nearest_rank(m.best_rhos, 50.0);
+  m.res.best_score_p50 = percentile_nearest_rank(m.best_scores, 50.0);
+  m.observer.summarise(m.res);
+  m.res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (progress) progress(1.0);
+  return std::move(m.res);
+}
+
+}  // namespace evtr::app

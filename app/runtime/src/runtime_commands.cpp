@@ -1,0 +1,36 @@
+#include "evtr/app/runtime_commands.hpp"
+
+namespace evtr::app {
+
+std::string_view command_name(const RuntimeCommand& c) noexcept {
+  struct Name {
+    std::string_view operator()(const PauseCommand&) const { return "pause"; }
+    std::string_view operator()(const ResumeCommand&) const { return "resume"; }
+    std::string_view operator()(const AbortCommand&) const { return "abort"; }
+    std::string_view operator()(const EStopCommand&) const { return "estop"; }
+    std::string_view operator()(const ResetCommand&) const { return "reset"; }
+    std::string_view operator()(const TeleopCommand&) const { return "teleop"; }
+  };
+  return std::visit(Name{}, c);
+}
+
+bool command_allowed(const RuntimeCommand& c, MissionState s) {
+  MissionState to{};
+  if (std::holds_alternative<EStopCommand>(c)) return true;  // from anywhere
+  if (std::holds_alternative<PauseCommand>(c)) return mission_transition(s, MissionEvent::pause, to);
+  if (std::holds_alternative<ResumeCommand>(c)) return mission_transition(s, MissionEvent::resume, to);
+  if (std::holds_alternative<AbortCommand>(c)) return mission_transition(s, MissionEvent::abort, to);
+  if (std::holds_alternative<ResetCommand>(c)) return mission_transition(s, MissionEvent::reset, to);
+  // Teleop drives only while nothing else does.
+  return s == MissionState::idle || s == MissionState::paused || s == MissionState::lost || s == MissionState::finished;
+}
+
+std::vector<std::string> allowed_commands(MissionState s) {
+  std::vector<std::string> out;
+  for (const RuntimeCommand& c : {RuntimeCommand{PauseCommand{}}, RuntimeCommand{ResumeCommand{}}, RuntimeCommand{AbortCommand{}},
+                                  RuntimeCommand{EStopCommand{}}, RuntimeCommand{ResetCommand{}}, RuntimeCommand{TeleopCommand{}}})
+    if (command_allowed(c, s)) out.emplace_back(command_name(c));
+  return out;
+}
+
+}  // namespace evtr::app
