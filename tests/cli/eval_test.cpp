@@ -11,7 +11,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "evtr/app/framing.hpp"
+#include "evtr/app/logs.hpp"
+#include "evtr/app/repeat_pipeline.hpp"
+#include "evtr/events/file_reader.hpp"
 #include "evtr/events/file_writer.hpp"
+#include "evtr/frames/binning.hpp"
 #include "built_once.hpp"
 #include "run_cli.hpp"
 
@@ -154,6 +159,60 @@ TEST_F(EvalCli, ReplaysTheRepeatAgainstTheMap) {
   EXPECT_EQ(rows, j["matched_frames"].get<int>());
   EXPECT_FALSE(fs::exists(d() / "out/matches.csv.partial"));
   EXPECT_FALSE(fs::exists(d() / "out/summary.json.partial"));
+}
+
+// The replay and the stepped runs share the pipeline's global localisation: the recording's own
+// frames, handed straight to a RepeatPipeline as the stepped driver hands them (each frame while
+// localising, at its interpolated odometry pose), decide exactly what `evtr eval` decided: the same
+// node, after the same frames, with the same scores.
+TEST_F(EvalCli, LocalisesLikeTheSteppedDriverOnTheSameFrames) {
+  ASSERT_TRUE(eval_);
+  ASSERT_EQ(eval_->exit_code, 0) << eval_->err;
+  const json j = json::parse(slurp(d() / "out/summary.json"));
+  auto map = load_map(d() / "map");
+  ASSERT_TRUE(map) << map.error().message;
+  auto odom = app::read_odometry(d() / "repeat/odometry.csv");
+  ASSERT_TRUE(odom) << odom.error().message;
+  app::RepeatPipelineOptions po;
+  app::MethodFrames frames;
+  frames.events = map->frames;
+  const app::Config config;
+  auto pipe = app::RepeatPipeline::make(*map, frames, config, po);
+  ASSERT_TRUE(pipe) << pipe.error().message;
+  auto src = open_event_file(d() / "repeat/events.raw");
+  ASSERT_TRUE(src) << src.error().message;
+  auto binning = Binning::make((*src)->geometry(), map->parameters.binning);
+  ASSERT_TRUE(binning);
+  std::vector<Event> buf(1 << 16);
+  bool started = false;
+  TimeUs start_us = -1;
+  auto ran = app::with_map_framer(map->parameters, *binning, [&](auto& framer) -> Result<void> {
+    while (!pipe->repeating()) {
+      auto n = (*src)->read(buf);
+      if (!n) return std::unexpected(n.error());
+      if (*n == 0) return {};
+      std::span<const Event> rest(buf.data(), *n);
+      while (!rest.empty() && !pipe->repeating()) {
+        rest = rest.subspan(framer.push(rest));
+        if (!framer.frame_ready()) continue;
+        const TimeUs t = framer.frame_time_us();
+        const auto pose = app::pose_at(*odom, t);
+        if (!pose) continue;
+        if (!started) {
+          if (auto ok = pipe->start(*pose, t); !ok) return ok;
+          started = true;
+        }
+        if (auto ok = pipe->localise({framer.frame(), nullptr, t}, *pose); !ok) return ok;
+        if (pipe->repeating()) start_us = t;
+      }
+    }
+    return {};
+  });
+  ASSERT_TRUE(ran) << ran.error().message;
+  ASSERT_TRUE(pipe->repeating());
+  EXPECT_EQ(j["start_node"].get<std::size_t>(), *pipe->start_node());
+  EXPECT_EQ(j["localisation"].get<std::string>(), pipe->localisation());
+  EXPECT_NEAR(j["start_t_s"].get<double>(), to_seconds(start_us), 1e-9);
 }
 
 TEST_F(EvalCli, RefusesANonEmptyOutputDirectoryWithoutForce) {
