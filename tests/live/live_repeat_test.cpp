@@ -40,13 +40,40 @@ class LiveRepeatSmoke : public ::testing::Test {
 
 std::unique_ptr<SimMap> LiveRepeatSmoke::map_;
 
+// The acceptance run, with an operator who pauses a third of the way, drives by hand for one
+// teleop message during the pause (it must expire after 0.25 s), and resumes half a second later.
 TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
   SteadyClock clock;
   LiveRepeatOptions o;
   o.run.seed = 2;
+  LiveRepeat* self = nullptr;
+  TimeUs paused_at = -1, teleop_at = -1;
+  bool teleop_moved = false, teleop_expired = false, resumed = false;
+  o.on_snapshot = [&](const RuntimeSnapshot& s) {
+    if (paused_at < 0 && s.state == MissionState::repeating && s.goal >= static_cast<std::int64_t>(s.nodes / 3)) {
+      self->post(PauseCommand{});
+      paused_at = s.t_us;
+    }
+    if (s.state != MissionState::paused) return;
+    if (teleop_at < 0 && s.command.v_mps == 0.0) {  // once the pause has braked the robot to a stop
+      self->post(TeleopCommand{0.2, 0.0});
+      teleop_at = s.t_us;
+    }
+    if (teleop_at >= 0 && s.teleop_active && s.command.v_mps > 0.0) teleop_moved = true;
+    // Expired 0.25 s after it was sent, then braked at the acceleration limit.
+    const double brake_s = 0.2 / Config{}.control.limits.a_max_mps2;
+    if (teleop_at >= 0 && s.t_us - teleop_at > from_seconds(0.25 + brake_s + 0.1) && !resumed) {
+      teleop_expired = !s.teleop_active && s.command.v_mps == 0.0;
+      std::printf("teleop check at +%.3f s: active %d, v %.4f, w %.4f\n", to_seconds(s.t_us - teleop_at), s.teleop_active,
+                  s.command.v_mps, s.command.w_radps);
+      self->post(ResumeCommand{});
+      resumed = true;
+    }
+  };
   const Config config;
   auto live = LiveRepeat::make(*map_, config, o, clock);
   ASSERT_TRUE(live) << live.error().message;
+  self = live->get();
   auto run = (*live)->run();
   ASSERT_TRUE(run) << run.error().message;
   const RunSummary& s = run->evaluation.summary;
@@ -64,6 +91,75 @@ TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
   EXPECT_EQ(snap->state, MissionState::finished);
   EXPECT_EQ(snap->queues.size(), 2u);
   EXPECT_EQ(snap->queues[0].policy, "newest-wins");
+  EXPECT_GE(paused_at, 0);
+  EXPECT_TRUE(teleop_moved);
+  EXPECT_TRUE(teleop_expired);
+  EXPECT_TRUE(resumed);
+}
+
+// Faults: the camera unplugged, then (another run) the base link cut, a fifth of the way along:
+// the robot is stopped and the mission is in `fault` with the reason.
+TEST_F(LiveRepeatSmoke, ADeviceFaultStopsTheRobot) {
+  for (const bool camera : {true, false}) {
+    SteadyClock clock;
+    LiveRepeatOptions o;
+    LiveRepeat* self = nullptr;
+    TimeUs cut_at = -1;
+    o.on_snapshot = [&](const RuntimeSnapshot& s) {
+      if (cut_at < 0 && s.state == MissionState::repeating && s.goal >= static_cast<std::int64_t>(s.nodes / 5)) {
+        if (camera) self->devices().unplug_camera(true);
+        else self->devices().cut_base_link(true);
+        cut_at = s.t_us;
+      }
+    };
+    auto live = LiveRepeat::make(*map_, Config{}, o, clock);
+    ASSERT_TRUE(live) << live.error().message;
+    self = live->get();
+    auto run = (*live)->run();
+    ASSERT_TRUE(run) << run.error().message;
+    EXPECT_EQ(run->evaluation.summary.failure_reason, "fault") << run->detail;
+    EXPECT_NE(run->detail.find(camera ? "camera: no data" : "base: link lost"), std::string::npos) << run->detail;
+    const auto snap = (*live)->snapshot();
+    EXPECT_EQ(snap->state, MissionState::fault);
+    EXPECT_EQ(snap->command.v_mps, 0.0);
+    // The camera stall is seen after 0.5 s; the link loss at the next control tick.
+    EXPECT_LE(snap->t_us - cut_at, camera ? 600'000 : 40'000) << run->detail;
+  }
+}
+
+// An e-stop latches until reset; reset leaves the repeat (headless: the run ends, aborted).
+TEST_F(LiveRepeatSmoke, AnEStopLatchesUntilReset) {
+  SteadyClock clock;
+  LiveRepeatOptions o;
+  LiveRepeat* self = nullptr;
+  TimeUs stop_at = -1;
+  int estop_ticks = 0;
+  bool still = true, refused = false;
+  std::string last_log;
+  o.on_snapshot = [&](const RuntimeSnapshot& s) {
+    if (stop_at < 0 && s.state == MissionState::repeating && s.goal >= 8) {
+      self->post(EStopCommand{});
+      stop_at = s.t_us;
+    }
+    if (s.state != MissionState::estop) return;
+    ++estop_ticks;
+    if (estop_ticks == 2) self->post(ResumeCommand{});  // not allowed: refused, logged
+    if (estop_ticks > 5) still = still && s.command.v_mps == 0.0 && s.command.w_radps == 0.0;
+    if (estop_ticks == 30) {
+      for (const LogLine& l : s.log) refused = refused || l.message.find("resume refused") != std::string::npos;
+      last_log = s.log.empty() ? "(empty)" : s.log.back().message;
+      self->post(ResetCommand{});
+    }
+  };
+  auto live = LiveRepeat::make(*map_, Config{}, o, clock);
+  ASSERT_TRUE(live) << live.error().message;
+  self = live->get();
+  auto run = (*live)->run();
+  ASSERT_TRUE(run) << run.error().message;
+  EXPECT_GE(estop_ticks, 30);
+  EXPECT_TRUE(still);
+  EXPECT_TRUE(refused) << last_log;
+  EXPECT_EQ(run->evaluation.summary.failure_reason, "aborted") << run->detail;
 }
 
 TEST_F(LiveRepeatSmoke, AnInterruptAbortsWithCompleteOutputs) {

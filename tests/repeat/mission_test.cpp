@@ -28,7 +28,11 @@ const std::map<std::pair<S, E>, S>& allowed() {
         {{S::finished, E::abort}, S::idle},             {{S::finished, E::start_repeat}, S::localising},
         {{S::finished, E::start_teach}, S::teaching},   {{S::estop, E::reset}, S::idle},
     };
-    for (int s = 0; s < kMissionStates; ++s) t[{static_cast<S>(s), E::estop}] = S::estop;
+    t[{S::fault, E::reset}] = S::idle;
+    for (int s = 0; s < kMissionStates; ++s) {
+      t[{static_cast<S>(s), E::estop}] = S::estop;
+      if (static_cast<S>(s) != S::estop) t[{static_cast<S>(s), E::fault}] = S::fault;
+    }
     return t;
   }();
   return table;
@@ -49,7 +53,7 @@ TEST(Mission, EveryTransitionMatchesTheTable) {
         ++allowed_count;
       }
     }
-  EXPECT_EQ(allowed_count, 28);
+  EXPECT_EQ(allowed_count, 38);
 }
 
 // Drives a Mission into `target` along allowed transitions.
@@ -67,6 +71,7 @@ Mission in_state(S target) {
     case S::lost: go({E::start_repeat, E::localised, E::lost}); break;
     case S::finished: go({E::start_repeat, E::localised, E::reached_end}); break;
     case S::estop: go({E::estop}); break;
+    case S::fault: go({E::start_repeat, E::localised, E::fault}); break;
   }
   EXPECT_EQ(m.state(), target);
   return m;
@@ -101,6 +106,20 @@ TEST(Mission, EStopLatchesUntilReset) {
   EXPECT_EQ(m.state(), S::estop);
   ASSERT_TRUE(m.handle(E::reset).has_value());
   EXPECT_EQ(m.state(), S::idle);
+}
+
+TEST(Mission, AFaultLatchesUntilReset) {
+  Mission m = in_state(S::repeating);
+  ASSERT_TRUE(m.handle(E::fault).has_value());
+  for (E e : {E::resume, E::start_repeat, E::start_teach, E::abort, E::localised, E::pause})
+    EXPECT_FALSE(m.handle(e).has_value());
+  EXPECT_EQ(m.state(), S::fault);
+  ASSERT_TRUE(m.handle(E::reset).has_value());
+  EXPECT_EQ(m.state(), S::idle);
+  // An e-stop is not turned into a fault.
+  Mission e = in_state(S::estop);
+  EXPECT_FALSE(e.handle(E::fault).has_value());
+  EXPECT_EQ(e.state(), S::estop);
 }
 
 TEST(Mission, Names) {

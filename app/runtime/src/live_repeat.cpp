@@ -82,6 +82,7 @@ Result<void> check(const LiveRepeatOptions& o) {
   if (!(o.control_rate_hz >= 1.0 && o.control_rate_hz <= 1000.0))
     return fail(ErrorCode::invalid_argument, "--control-rate: must be 1..1000 Hz");
   if (!(o.teleop_timeout_s > 0.0)) return fail(ErrorCode::invalid_argument, "teleop_timeout_s: must be > 0");
+  if (!(o.camera_stall_s > 0.0)) return fail(ErrorCode::invalid_argument, "camera_stall_s: must be > 0");
   if (!(o.match_slow_s > 0.0 && o.match_stop_s >= o.match_slow_s))
     return fail(ErrorCode::invalid_argument, "match_stop_s: must be >= match_slow_s > 0");
   return {};
@@ -127,6 +128,7 @@ struct LiveRepeat::Impl {
   std::atomic<bool> cancel{false};
   std::atomic<std::uint64_t> events{0}, frames_made{0};
   std::atomic<TimeUs> last_match_us{0};
+  std::atomic<TimeUs> last_camera_us{0};  // simulated time of the camera's last delivery
   // The source thread steps the world at most to control_until_us: the end of the control period
   // whose command the base has. So every period runs with its own command, and a control loop
   // that falls behind slows the simulated clock rather than leaving a command in force too long.
@@ -146,6 +148,8 @@ struct LiveRepeat::Impl {
 LiveRepeat::LiveRepeat(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 LiveRepeat::~LiveRepeat() = default;
+
+sim::LiveSim& LiveRepeat::devices() noexcept { return *impl_->live; }
 
 Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Config& config, const LiveRepeatOptions& o,
                                                      const Clock& clock) {
@@ -225,6 +229,7 @@ void LiveRepeat::Impl::source_loop() {
                      0, {}};
   const auto sink = [&](std::span<const Event> ev, const OdometrySample& before, const OdometrySample& after) {
     events.fetch_add(ev.size(), std::memory_order_relaxed);
+    last_camera_us.store(after.t_us, std::memory_order_relaxed);
     while (framer && !ev.empty()) {
       ev = ev.subspan(framer->push(ev));
       if (!framer->frame_ready()) continue;
@@ -391,25 +396,43 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   double next_report = 0.0;
   const double dt_s = to_seconds(period_us);
   m.control_until_us.store(m.sim0_us);
+  m.last_camera_us.store(m.sim0_us);
+  OdometrySample last_odom{};
+  if (auto o = m.live->base().odometry()) last_odom = *o;
   for (TimeUs t = m.sim0_us;; t += period_us) {
     {  // the control loop runs on the simulated clock: tick when the world has reached t
       std::unique_lock lock(m.sync_mutex);
       while (m.live->now_us() < t) m.sync_cv.wait_for(lock, std::chrono::milliseconds(10));
     }
-    auto odom = m.live->base().odometry();
-    if (!odom) return std::unexpected(odom.error());
+    auto read = m.live->base().odometry();
+    if (read) last_odom = *read;
+    const OdometrySample* odom = &last_odom;
     const sim::SimTruth truth = m.live->truth();
     VelocityCommand cmd{};
     bool ended = false;
     {
       std::lock_guard lock(m.pipe_mutex);
       if (m.failure) return std::unexpected(*m.failure);
+      // Device faults stop the robot and latch until reset (here: the run ends, nobody resets).
+      std::string fault;
+      if (!m.live->base().link_ok() || !read) fault = "base: link lost (" + (read ? std::string("no feedback") : read.error().message) + ")";
+      else if (m.framer && to_seconds(t - m.last_camera_us.load()) > m.options.camera_stall_s)
+        fault = fmt::format("camera: no data for {:.1f} s", to_seconds(t - m.last_camera_us.load()));
+      if (!fault.empty() && m.pipe.state() != MissionState::fault && m.pipe.state() != MissionState::estop) {
+        (void)m.pipe.operate(MissionEvent::fault, odom->T_odom_base, t, fault);
+        m.warn(t, "fault: " + fault);
+      }
       while (auto c = m.commands.pop(std::chrono::microseconds(0))) m.handle(*c, t, odom->T_odom_base);
       ended = m.observer.step({t, *odom, truth.T_world_base, truth.collided, truth.collision_us, m.sent}, m.pipe, m.res);
       if (!ended && m.options.interrupt != nullptr && m.options.interrupt->load()) {  // Ctrl-C: outputs complete, "aborted"
         if (command_allowed(AbortCommand{}, m.pipe.state())) (void)m.pipe.operate(MissionEvent::abort, odom->T_odom_base, t);
         m.observer.end({.aborted = true});
         m.res.detail = fmt::format("aborted (interrupted) at t = {:.1f} s", to_seconds(t));
+        ended = true;
+      }
+      if (!ended && m.pipe.state() == MissionState::fault) {
+        m.observer.end({.fault = true});
+        m.res.detail = m.pipe.reason();
         ended = true;
       }
       if (!ended && m.pipe.state() == MissionState::idle) {  // aborted, or the start refused
@@ -443,17 +466,21 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
           cmd.w_radps *= 0.5;
         }
       }
-      if (m.pipe.state() == MissionState::estop) cmd = {};
       cmd = clamp_command(cmd, m.sent, dt_s, limits);
-      if (ended) cmd = {};
+      // An e-stop and a fault stop at once: no deceleration ramp (the base brakes as it can).
+      if (m.pipe.state() == MissionState::estop || m.pipe.state() == MissionState::fault || ended) cmd = {};
     }
-    if (auto ok = m.live->base().command(cmd); !ok && !truth.collided) return std::unexpected(ok.error());
+    // A refused command (link down, or after a collision) is what the fault and the observer
+    // above report; the base's own watchdog stops the robot then.
+    (void)(ended ? m.live->base().stop() : m.live->base().command(cmd));
     m.sent = cmd;
     m.control_until_us.store(t + period_us, std::memory_order_release);
     m.sync_cv.notify_all();
     {
       std::lock_guard lock(m.pipe_mutex);
-      board_.publish(m.make_snapshot(t, *odom, truth));
+      auto snap = m.make_snapshot(t, *odom, truth);
+      board_.publish(snap);
+      if (m.options.on_snapshot) m.options.on_snapshot(*snap);
       if (progress && m.pipe.start_node()) {
         const double frac = static_cast<double>(m.pipe.localiser().goal().index) / static_cast<double>(m.map.map.nodes.size());
         if (frac >= next_report) {

@@ -143,7 +143,7 @@ Result<void> RepeatPipeline::resume(const Pose2& T_odom_base, TimeUs t_us) {
   return begin_localising({around.begin(), around.end()}, false, T_odom_base, t_us);
 }
 
-Result<void> RepeatPipeline::operate(MissionEvent event, const Pose2& T_odom_base, TimeUs t_us) {
+Result<void> RepeatPipeline::operate(MissionEvent event, const Pose2& T_odom_base, TimeUs t_us, const std::string& why) {
   if (event == MissionEvent::resume && mission_.state() == MissionState::lost) return resume(T_odom_base, t_us);
   const bool resuming = event == MissionEvent::resume;
   if (auto ok = mission_.handle(event); !ok) return std::unexpected(ok.error());
@@ -151,6 +151,7 @@ Result<void> RepeatPipeline::operate(MissionEvent event, const Pose2& T_odom_bas
   polar_.reset();
   smc_.reset();
   if (event == MissionEvent::estop) reason_ = "e-stop: latched until reset";
+  else if (event == MissionEvent::fault) reason_ = "fault: " + why + " (latched until reset)";
   else if (event == MissionEvent::pause) reason_ = "paused by the operator";
   else if (event == MissionEvent::abort) reason_ = "aborted by the operator";
   else if (resuming || event == MissionEvent::reset) reason_.clear();

@@ -13,6 +13,7 @@ Verdict judge(const RunOutcome& outcome) {
   else if (outcome.lost) v.failure_reason = "lost";
   else if (outcome.off_route) v.failure_reason = "off_route";
   else if (outcome.timed_out) v.failure_reason = "timeout";
+  else if (outcome.fault) v.failure_reason = "fault";
   else if (outcome.aborted) v.failure_reason = "aborted";
   else if (!outcome.reached_end) v.failure_reason = "incomplete";
   v.success = !v.failure_reason.has_value();

@@ -14,6 +14,7 @@ std::string_view to_string(MissionState s) noexcept {
     case MissionState::lost: return "lost";
     case MissionState::finished: return "finished";
     case MissionState::estop: return "estop";
+    case MissionState::fault: return "fault";
   }
   return "?";
 }
@@ -32,6 +33,7 @@ std::string_view to_string(MissionEvent e) noexcept {
     case MissionEvent::abort: return "abort";
     case MissionEvent::estop: return "estop";
     case MissionEvent::reset: return "reset";
+    case MissionEvent::fault: return "fault";
   }
   return "?";
 }
@@ -42,6 +44,12 @@ bool mission_transition(MissionState from, MissionEvent e, MissionState& to) noe
   // An e-stop is accepted everywhere (repeating it is harmless); only reset leaves it.
   if (e == E::estop) {
     to = S::estop;
+    return true;
+  }
+  // A device fault stops whatever runs; an e-stop, already a stop, stays as it is.
+  if (e == E::fault) {
+    if (from == S::estop) return false;
+    to = S::fault;
     return true;
   }
   switch (from) {
@@ -77,6 +85,7 @@ bool mission_transition(MissionState from, MissionEvent e, MissionState& to) noe
       if (e == E::start_teach) { to = S::teaching; return true; }
       return false;
     case S::estop:
+    case S::fault:
       if (e == E::reset) { to = S::idle; return true; }
       return false;
   }

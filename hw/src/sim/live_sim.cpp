@@ -20,18 +20,21 @@ void LiveSim::step_to(TimeUs t_us, const EventSink& sink) {
       std::lock_guard lock(mutex_);
       cmd = command_;
     }
+    if (!link_cut_.load()) cut_since_us_ = -1;
+    else if (cut_since_us_ < 0) cut_since_us_ = sim_->now_us();
+    if (cut_since_us_ >= 0 && sim_->now_us() - cut_since_us_ >= 500'000) cmd = {};  // the base's own watchdog
     sim_->command(cmd);
     const OdometrySample before = sim_->odometry();
     sim_->advance_to(std::min(t_us, sim_->now_us() + step_us_));
     const OdometrySample after = sim_->odometry();
     {
       std::lock_guard lock(mutex_);
-      odometry_ = after;
+      if (!link_cut_.load()) odometry_ = after;
       truth_ = {sim_->now_us(), sim_->truth(), sim_->collided(), sim_->collision_us()};
     }
     now_us_.store(sim_->now_us(), std::memory_order_release);
     auto& events = sim_->pending_events();
-    if (sink) sink(events, before, after);
+    if (sink && !camera_unplugged_.load()) sink(events, before, after);
     events.clear();
     sim_->pending_gray().clear();
   }
@@ -44,6 +47,7 @@ SimTruth LiveSim::truth() const {
 
 Result<void> LiveSim::Base::command(const VelocityCommand& cmd) {
   std::lock_guard lock(owner_.mutex_);
+  if (owner_.link_cut_.load()) return fail(ErrorCode::io, "sim: the base link is down");
   if (owner_.truth_.collided) return fail(ErrorCode::state, "sim: the robot has collided and cannot move");
   owner_.command_ = cmd;
   return {};
@@ -51,6 +55,7 @@ Result<void> LiveSim::Base::command(const VelocityCommand& cmd) {
 
 Result<OdometrySample> LiveSim::Base::odometry() {
   std::lock_guard lock(owner_.mutex_);
+  if (owner_.link_cut_.load()) return fail(ErrorCode::io, "sim: the base link is down");
   return owner_.odometry_;
 }
 

@@ -47,6 +47,12 @@ class RobotBase {
   /// The limits the base enforces.
   virtual BaseLimits limits() const noexcept = 0;
 
+  /// True while the link to the base works (feedback arrives); false once it was lost.
+  virtual bool link_ok() const noexcept = 0;
+
+  /// Stops the base now (zero command), whatever was commanded before.
+  virtual Result<void> stop() = 0;
+
   /// A name for messages: "simulator", "can0".
   virtual const std::string& name() const noexcept = 0;
 };

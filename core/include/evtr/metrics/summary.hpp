@@ -27,12 +27,13 @@ struct RunOutcome {
   bool off_route = false;    ///< the robot left the taught path by more than the run's bound (it would need an operator)
   bool timed_out = false;    ///< the run exceeded its time budget
   bool aborted = false;      ///< the operator aborted the repeat
+  bool fault = false;        ///< a device failed (camera stall, base link lost) and the runtime stopped the robot
 };
 
 /// Whether a run succeeded and, if not, why.
 struct Verdict {
   bool success = false;                        ///< reached the end, no collision, not lost, no timeout
-  std::optional<std::string> failure_reason;   ///< "collision", "lost", "off_route", "timeout", "aborted" or "incomplete"
+  std::optional<std::string> failure_reason;   ///< "collision", "lost", "off_route", "timeout", "fault", "aborted" or "incomplete"
 };
 
 /// Applies the success criteria. A run with several failures reports the first of collision,

@@ -19,6 +19,7 @@ enum class MissionState : std::uint8_t {
   lost,        ///< matches too weak for too long: stopped, waiting for the operator
   finished,    ///< the end of the route was reached
   estop,       ///< emergency stop: latched until reset
+  fault,       ///< a device failed (camera stall, base link lost): stopped, latched until reset
 };
 
 /// Events that move the mission.
@@ -34,13 +35,14 @@ enum class MissionEvent : std::uint8_t {
   reached_end,   ///< localiser: last goal reached
   abort,         ///< operator: stop what is running, back to idle
   estop,         ///< operator or safety: stop now
-  reset,         ///< operator: clear an e-stop or a finished mission
+  reset,         ///< operator: clear an e-stop, a fault or a finished mission
+  fault,         ///< safety: a device failed; stop now
 };
 
 /// Number of states and events, for exhaustive loops.
-inline constexpr int kMissionStates = 8;
+inline constexpr int kMissionStates = 9;
 /// Number of events.
-inline constexpr int kMissionEvents = 12;
+inline constexpr int kMissionEvents = 13;
 
 /// The name of a state, as shown to users ("repeating").
 std::string_view to_string(MissionState s) noexcept;

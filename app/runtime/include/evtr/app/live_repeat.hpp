@@ -6,6 +6,7 @@
 /// The pipeline (RepeatPipeline) and the observer (RepeatObserver) are the stepped driver's.
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -15,6 +16,7 @@
 #include "evtr/app/runtime_commands.hpp"
 #include "evtr/app/sim_runs.hpp"
 #include "evtr/app/snapshot.hpp"
+#include "evtr/hw/sim/live_sim.hpp"
 
 namespace evtr::app {
 
@@ -25,7 +27,11 @@ struct LiveRepeatOptions {
   double teleop_timeout_s = 0.25;    ///< a teleop command stops the robot this long after it was sent
   double match_slow_s = 0.5;         ///< while repeating, no fresh match for this long halves the speed ...
   double match_stop_s = 1.5;         ///< ... and this long stops the robot (the reason says so)
+  double camera_stall_s = 0.5;       ///< no data from the camera for this long: fault (event methods)
   const std::atomic<bool>* interrupt = nullptr;  ///< when set (Ctrl-C), the repeat is aborted
+  /// Called on the control loop with every published snapshot (a front-end that must react at a
+  /// given tick, such as a test; it must not block).
+  std::function<void(const RuntimeSnapshot&)> on_snapshot;
 };
 
 /// Errors for options the live driver cannot run with, named by their flags.
@@ -49,6 +55,8 @@ class LiveRepeat {
   std::shared_ptr<const RuntimeSnapshot> snapshot() const { return board_.get(); }
   /// Runs the repeat to its end (success, failure, abort) and returns what `sim repeat` returns.
   Result<SimRepeatResult> run(const RunProgress& progress = {});
+  /// The simulated devices, to unplug the camera or cut the base link (tests, demonstrations).
+  sim::LiveSim& devices() noexcept;
 
  private:
   struct Impl;

@@ -72,9 +72,10 @@ class RepeatPipeline {
   /// Resumes from lost: global localisation over a window around the last goal, then repeating.
   Result<void> resume(const Pose2& T_odom_base, TimeUs t_us);
 
-  /// An operator's command: pause, resume (from paused, or from lost: relocalises), abort, estop,
-  /// reset. A command not allowed in the current state is an ErrorCode::state error naming both.
-  Result<void> operate(MissionEvent event, const Pose2& T_odom_base, TimeUs t_us);
+  /// An operator's command (pause, resume from paused, or from lost: relocalises, abort, estop,
+  /// reset) or the runtime's fault, with `why` for the reason. An event not allowed in the
+  /// current state is an ErrorCode::state error naming both.
+  Result<void> operate(MissionEvent event, const Pose2& T_odom_base, TimeUs t_us, const std::string& why = {});
 
   /// The mission state (localising, repeating, lost, finished, idle after a refused start).
   MissionState state() const noexcept { return mission_.state(); }

@@ -47,6 +47,14 @@ class LiveSim {
   /// The simulator (source thread only).
   Simulator& simulator() noexcept { return *sim_; }
 
+  /// Unplugs (true) or plugs back (false) the simulated camera: while unplugged, step_to() moves
+  /// the world but delivers no camera data. Any thread.
+  void unplug_camera(bool unplugged) noexcept { camera_unplugged_.store(unplugged); }
+  /// Cuts (true) or restores (false) the simulated base link: while cut, commands and odometry
+  /// fail, and the robot stops by its own watchdog 500 ms after the cut (as the Scout Mini's
+  /// firmware does after its last command). Any thread.
+  void cut_base_link(bool cut) noexcept { link_cut_.store(cut); }
+
  private:
   class Base final : public RobotBase {
    public:
@@ -54,6 +62,8 @@ class LiveSim {
     Result<void> command(const VelocityCommand& cmd) override;
     Result<OdometrySample> odometry() override;
     BaseLimits limits() const noexcept override;
+    bool link_ok() const noexcept override { return !owner_.link_cut_.load(); }
+    Result<void> stop() override { return command({}); }
     const std::string& name() const noexcept override { return name_; }
 
    private:
@@ -70,6 +80,8 @@ class LiveSim {
   SimTruth truth_;
   BaseLimits limits_;
   std::atomic<TimeUs> now_us_{0};
+  std::atomic<bool> camera_unplugged_{false}, link_cut_{false};
+  TimeUs cut_since_us_ = -1;  // source thread: when step_to() first saw the link cut
 };
 
 }  // namespace evtr::sim

@@ -184,6 +184,8 @@ class SimBase final : public RobotBase {
   Result<void> command(const VelocityCommand& cmd) override;        ///< errors after a collision
   Result<OdometrySample> odometry() override;                       ///< newest 50 Hz reading
   BaseLimits limits() const noexcept override;                      ///< the Scout Mini's
+  bool link_ok() const noexcept override { return true; }           ///< in-process: always
+  Result<void> stop() override { return command({}); }              ///< zero command
   const std::string& name() const noexcept override { return name_; }  ///< "simulator"
 
  private:
