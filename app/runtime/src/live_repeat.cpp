@@ -160,23 +160,8 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   const sim::Route* route = m.world.find_route(m.route);
   if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
   const double speed = o.run.speed_mps > 0.0 ? o.run.speed_mps : m.teach_speed_mps;
-  sim::SimConfig sc;
-  sc.seed = o.run.seed;
-  sc.events = uses_events(o.run.method);  // odometry only: no camera
-  sc.gray = false;
-  if (o.run.odom_scale) sc.robot.odom_scale = *o.run.odom_scale;
-
-  RepeatPipelineOptions po;
-  po.method = o.run.method;
-  po.speed_mps = speed;
-  po.global_localisation = o.run.global_localisation;
-  po.localise_speed_mps = o.run.localise_speed_mps;
-  po.localise_min_m = o.run.localise_min_m;
-  po.localise_max_m = o.run.localise_max_m;
-  po.localise_step_m = o.run.localise_step_m;
-  po.global_margin = o.run.global_margin;
-  po.T_base_camera = sc.camera.T_base_camera();
-  po.gray_rate_hz = sc.gray_rate_hz;
+  const sim::SimConfig sc = repeat_sim_config(o.run);  // odometry only: no camera
+  const RepeatPipelineOptions po = pipeline_options(o.run, speed, sc);
   auto frames = load_method_frames(m.map, m.dir, o.run.method);
   if (!frames) return std::unexpected(frames.error());
   auto pipe = RepeatPipeline::make(m.map, *frames, config, po);

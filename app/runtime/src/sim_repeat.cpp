@@ -190,6 +190,32 @@ Result<SimMap> load_sim_map(const fs::path& dir) {
   return out;
 }
 
+sim::SimConfig repeat_sim_config(const SimRepeatOptions& options) {
+  sim::SimConfig sc;
+  sc.seed = options.seed;
+  sc.events = uses_events(options.method);
+  sc.gray = uses_gray(options.method);
+  if (options.odom_scale) sc.robot.odom_scale = *options.odom_scale;
+  return sc;
+}
+
+RepeatPipelineOptions pipeline_options(const SimRepeatOptions& options, double speed_mps, const sim::SimConfig& sc) {
+  RepeatPipelineOptions po;
+  po.method = options.method;
+  po.speed_mps = speed_mps;
+  po.global_localisation = options.global_localisation;
+  po.localise_speed_mps = options.localise_speed_mps;
+  po.localise_min_m = options.localise_min_m;
+  po.localise_max_m = options.localise_max_m;
+  po.localise_step_m = options.localise_step_m;
+  po.global_margin = options.global_margin;
+  po.T_base_camera = sc.camera.T_base_camera();
+  po.gray_rate_hz = sc.gray_rate_hz;
+  // A fixed latency makes a run deterministic only if the matcher's results are too.
+  po.measure_plans = options.latency.measured;
+  return po;
+}
+
 Result<void> check_repeat_options(const SimRepeatOptions& options) {
   if (!(options.off_route_m >= 0.0)) return fail(ErrorCode::invalid_argument, "--off-route-m: must be >= 0 (0 disables the bound)");
   return {};
@@ -205,25 +231,8 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   const double speed = options.speed_mps > 0.0 ? options.speed_mps : m.teach_speed_mps;
   if (auto ok = check_repeat_options(options); !ok) return std::unexpected(ok.error());
 
-  sim::SimConfig sc;
-  sc.seed = options.seed;
-  sc.events = uses_events(method);
-  sc.gray = uses_gray(method);
-  if (options.odom_scale) sc.robot.odom_scale = *options.odom_scale;
-
-  RepeatPipelineOptions po;
-  po.method = method;
-  po.speed_mps = speed;
-  po.global_localisation = options.global_localisation;
-  po.localise_speed_mps = options.localise_speed_mps;
-  po.localise_min_m = options.localise_min_m;
-  po.localise_max_m = options.localise_max_m;
-  po.localise_step_m = options.localise_step_m;
-  po.global_margin = options.global_margin;
-  po.T_base_camera = sc.camera.T_base_camera();
-  po.gray_rate_hz = sc.gray_rate_hz;
-  // A fixed latency makes a run deterministic only if the matcher's results are too.
-  po.measure_plans = options.latency.measured;
+  const sim::SimConfig sc = repeat_sim_config(options);
+  const RepeatPipelineOptions po = pipeline_options(options, speed, sc);
   if (auto ok = check(po, config); !ok) return std::unexpected(ok.error());
   auto frames = load_method_frames(m.map, m.dir, method);
   if (!frames) return std::unexpected(frames.error());

@@ -14,6 +14,7 @@
 
 #include "evtr/app/config.hpp"
 #include "evtr/app/repeat_matcher.hpp"
+#include "evtr/app/repeat_pipeline.hpp"
 #include "evtr/common/pose.hpp"
 #include "evtr/common/result.hpp"
 #include "evtr/hw/sim/simulator.hpp"
@@ -80,6 +81,14 @@ struct SimRepeatOptions {
   std::optional<double> odom_scale;  ///< overrides sim::RobotConfig::odom_scale (odometry scale error; default 1)
   double off_route_m = 1.0;        ///< fail ("off_route") once the robot is this far from the taught path (0: never)
 };
+
+/// The simulator configuration of a repeat with these options (seed, cameras the method needs,
+/// odometry scale error).
+sim::SimConfig repeat_sim_config(const SimRepeatOptions& options);
+
+/// The repeat pipeline's options for a simulated repeat at speed_mps (camera mount and rates from
+/// the simulator's configuration `sc`).
+RepeatPipelineOptions pipeline_options(const SimRepeatOptions& options, double speed_mps, const sim::SimConfig& sc);
 
 /// Errors for options sim_repeat() cannot run with (named by their command-line flags).
 Result<void> check_repeat_options(const SimRepeatOptions& options);
