@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <memory>
@@ -91,6 +92,18 @@ TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
   EXPECT_EQ(snap->state, MissionState::finished);
   EXPECT_EQ(snap->queues.size(), 2u);
   EXPECT_EQ(snap->queues[0].policy, "newest-wins");
+  // The latest match carries every candidate's correlation curve, its peak at the reported offset.
+  ASSERT_TRUE(snap->match);
+  const MatchSnapshot& mt = *snap->match;
+  ASSERT_EQ(mt.curves.candidates, static_cast<int>(mt.nodes.size()));
+  for (int j = 0; j < mt.curves.candidates; ++j) {
+    const auto c = mt.curves.curve(j);
+    const int at = mt.matches[static_cast<std::size_t>(j)].offset_px + mt.curves.half;
+    ASSERT_GE(at, 0);
+    ASSERT_LT(at, mt.curves.length());
+    EXPECT_EQ(c[static_cast<std::size_t>(at)], *std::max_element(c.begin(), c.end())) << "candidate " << j;
+    EXPECT_NEAR(c[static_cast<std::size_t>(at)], mt.matches[static_cast<std::size_t>(j)].rho, 1e-3 * mt.matches[static_cast<std::size_t>(j)].rho + 1e-6);
+  }
   EXPECT_GE(paused_at, 0);
   EXPECT_TRUE(teleop_moved);
   EXPECT_TRUE(teleop_expired);

@@ -254,6 +254,7 @@ void LiveRepeat::Impl::matcher_loop() {
                      0, {}};
   std::vector<std::uint32_t> window;
   std::vector<CandidateMatch> matches;
+  CorrelationCurves curves;
   const bool subpixel = config.match.subpixel;
   while (!cancel.load(std::memory_order_relaxed)) {
     if (!frames.take_swap(pkt, std::chrono::milliseconds(20))) continue;
@@ -273,7 +274,7 @@ void LiveRepeat::Impl::matcher_loop() {
       window.assign(w.begin(), w.end());
     }
     const auto t0 = std::chrono::steady_clock::now();
-    auto ok = pipe.matcher().match(frame, window, matches);
+    auto ok = pipe.matcher().match(frame, window, matches, &curves);
     const double took_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     auto odom = live->base().odometry();
     const TimeUs t_c = live->now_us();
@@ -294,7 +295,10 @@ void LiveRepeat::Impl::matcher_loop() {
     last_match_us.store(t_c);
     const AppliedMatch a = pipe.apply(window, matches, odom ? odom->T_odom_base : pkt.pose, t_c);
     if (!a.used) continue;
-    latest = MatchSnapshot{pkt.t_us, t_c, took_us, a.window, {a.matches.begin(), a.matches.end()}, a.correction};
+    // The curves belong to the nodes matched; a window that moved on meanwhile has none.
+    const bool same_window = a.window == window;
+    latest = MatchSnapshot{pkt.t_us, t_c, took_us, a.window, {a.matches.begin(), a.matches.end()},
+                           same_window ? curves : CorrelationCurves{}, a.correction};
     if (!a.correction.applied) continue;
     ++corrections;
     CorrectionRow row{pkt.t_us, t_c, took_us, a.goal, a.correction, {}};

@@ -104,11 +104,13 @@ Result<RepeatMatcher> RepeatMatcher::make(const MapParameters& p, const MethodFr
 }
 
 Result<void> RepeatMatcher::match(const RepeatFrame& frame, std::span<const std::uint32_t> nodes,
-                                  std::vector<CandidateMatch>& out) {
+                                  std::vector<CandidateMatch>& out, CorrelationCurves* curves) {
+  if (curves != nullptr) curves->resize(0, 0);
   if (event_) {
     if (frame.events.data == nullptr) return fail(ErrorCode::invalid_argument, "match: an event method needs an event frame");
+    CorrelationCurves* want = nodes.size() <= 64 ? curves : nullptr;
     return in_chunks(nodes, event_teach_, event_ptrs_, out,
-                     [&](auto ptrs, auto& part) { return event_->match(frame.events, ptrs, part); });
+                     [&](auto ptrs, auto& part) { return event_->match(frame.events, ptrs, part, want); });
   }
   if (ncc_) {
     if (frame.gray == nullptr) return fail(ErrorCode::invalid_argument, "match: an NCC baseline needs a conventional frame");

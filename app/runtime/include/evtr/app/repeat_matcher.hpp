@@ -68,8 +68,11 @@ class RepeatMatcher {
                                     RepeatMethod method, bool measure_plans = true);
 
   /// Matches one frame against `nodes` (any number: global localisation matches every node);
-  /// `out` gets one match per node, in that order.
-  Result<void> match(const RepeatFrame& frame, std::span<const std::uint32_t> nodes, std::vector<CandidateMatch>& out);
+  /// `out` gets one match per node, in that order. With `curves`, an event method also returns
+  /// every candidate's correlation curve (for windows of at most 64 nodes; left empty otherwise,
+  /// and for the NCC baselines).
+  Result<void> match(const RepeatFrame& frame, std::span<const std::uint32_t> nodes, std::vector<CandidateMatch>& out,
+                     CorrelationCurves* curves = nullptr);
 
   /// The method.
   RepeatMethod method() const noexcept { return method_; }

@@ -26,6 +26,7 @@ struct MatchSnapshot {
   double latency_us = 0.0;             ///< compute time
   std::vector<std::uint32_t> nodes;    ///< the window's nodes
   std::vector<CandidateMatch> matches; ///< one per node: offset, rho, score, angle
+  CorrelationCurves curves;            ///< one correlation curve per node, P_j(d) for d = -half .. +half (compressed columns)
   Correction correction;               ///< what the localiser did (u, dtheta, drho, ...)
 };
 
