@@ -147,7 +147,7 @@ TEST_F(LiveRepeatSmoke, AnEStopLatchesUntilReset) {
   LiveRepeat* self = nullptr;
   TimeUs stop_at = -1;
   int estop_ticks = 0;
-  bool still = true, refused = false;
+  bool still = true, refused = false, params_ok = false;
   std::string last_log;
   o.on_snapshot = [&](const RuntimeSnapshot& s) {
     if (stop_at < 0 && s.state == MissionState::repeating && s.goal >= 8) {
@@ -156,10 +156,23 @@ TEST_F(LiveRepeatSmoke, AnEStopLatchesUntilReset) {
     }
     if (s.state != MissionState::estop) return;
     ++estop_ticks;
-    if (estop_ticks == 2) self->post(ResumeCommand{});  // not allowed: refused, logged
+    if (estop_ticks == 2) {
+      self->post(ResumeCommand{});                                  // not allowed: refused, logged
+      self->post(SetParamCommand{"repeat.g_theta", "0.007"});       // a live setting: taken
+      self->post(SetParamCommand{"frames.n_events", "5000"});       // the map's: refused
+      self->post(SetParamCommand{"control.limits.v_max_mps", "-1"});  // out of range: refused
+    }
     if (estop_ticks > 5) still = still && s.command.v_mps == 0.0 && s.command.w_radps == 0.0;
     if (estop_ticks == 30) {
-      for (const LogLine& l : s.log) refused = refused || l.message.find("resume refused") != std::string::npos;
+      int param_refusals = 0;
+      for (const LogLine& l : s.log) {
+        refused = refused || l.message.find("resume refused") != std::string::npos;
+        if (l.message.find("set_param frames.n_events refused") != std::string::npos ||
+            l.message.find("set_param control.limits.v_max_mps refused") != std::string::npos)
+          ++param_refusals;
+        if (l.message.find("set_param repeat.g_theta") != std::string::npos) param_refusals = -100;
+      }
+      params_ok = param_refusals == 2;
       last_log = s.log.empty() ? "(empty)" : s.log.back().message;
       self->post(ResetCommand{});
     }
@@ -172,6 +185,7 @@ TEST_F(LiveRepeatSmoke, AnEStopLatchesUntilReset) {
   EXPECT_GE(estop_ticks, 30);
   EXPECT_TRUE(still);
   EXPECT_TRUE(refused) << last_log;
+  EXPECT_TRUE(params_ok) << last_log;
   EXPECT_EQ(run->evaluation.summary.failure_reason, "aborted") << run->detail;
 }
 

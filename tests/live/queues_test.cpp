@@ -4,9 +4,11 @@
 
 #include <atomic>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "evtr/app/clock.hpp"
+#include "evtr/app/config.hpp"
 #include "evtr/app/queues.hpp"
 #include "evtr/app/runtime_commands.hpp"
 
@@ -101,14 +103,42 @@ TEST(Clock, ManualClockMovesOnlyWhenToldAndWakesWaiters) {
 
 TEST(Commands, AllowedFollowTheMission) {
   using S = MissionState;
-  EXPECT_EQ(allowed_commands(S::repeating), (std::vector<std::string>{"pause", "abort", "estop"}));
-  EXPECT_EQ(allowed_commands(S::paused), (std::vector<std::string>{"resume", "abort", "estop", "teleop"}));
-  EXPECT_EQ(allowed_commands(S::estop), (std::vector<std::string>{"estop", "reset"}));
-  EXPECT_EQ(allowed_commands(S::lost), (std::vector<std::string>{"resume", "abort", "estop", "teleop"}));
-  EXPECT_EQ(allowed_commands(S::localising), (std::vector<std::string>{"abort", "estop"}));
+  EXPECT_EQ(allowed_commands(S::repeating), (std::vector<std::string>{"pause", "abort", "estop", "set_param"}));
+  EXPECT_EQ(allowed_commands(S::paused), (std::vector<std::string>{"resume", "abort", "estop", "teleop", "set_param"}));
+  EXPECT_EQ(allowed_commands(S::estop), (std::vector<std::string>{"estop", "reset", "set_param"}));
+  EXPECT_EQ(allowed_commands(S::lost), (std::vector<std::string>{"resume", "abort", "estop", "teleop", "set_param"}));
+  EXPECT_EQ(allowed_commands(S::localising), (std::vector<std::string>{"abort", "estop", "set_param"}));
+  EXPECT_EQ(allowed_commands(S::fault), (std::vector<std::string>{"estop", "reset", "set_param"}));
   EXPECT_FALSE(command_allowed(TeleopCommand{0.5, 0.0}, S::repeating));  // the pipeline drives
   EXPECT_TRUE(command_allowed(EStopCommand{}, S::estop));
   EXPECT_EQ(command_name(TeleopCommand{}), "teleop");
+}
+
+TEST(SetParam, ChangesOneSettingByTheConfigsRules) {
+  const Config base;
+  auto c = with_setting(base, "repeat.g_theta", "0.004");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->repeat.g_theta, 0.004);
+  EXPECT_EQ(c->repeat.g_rho, base.repeat.g_rho);  // nothing else moved
+  auto l = with_setting(base, "control.limits.v_max_mps", "1.2");
+  ASSERT_TRUE(l) << l.error().message;
+  EXPECT_EQ(l->control.limits.v_max_mps, 1.2);
+  EXPECT_TRUE(live_setting("repeat.g_theta"));
+  EXPECT_TRUE(live_setting("control.limits.v_max_mps"));
+  EXPECT_FALSE(live_setting("frames.n_events"));  // the map's frames were made with it
+  // Errors name the key and the problem.
+  for (const auto& [key, value, what] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"repeat.g_thta", "0.1", "unknown key 'repeat.g_thta'"},
+           {"repeat.g_theta", "abc", "repeat.g_theta"},
+           {"repeat.g_theta", "-1", "g_theta"},
+           {"repeat.min_score", "[1, 2]", "not a single value"},
+           {"repeat", "3", "expected a map"},
+           {"", "3", "not a setting"},
+           {"repeat..g_theta", "3", "not a setting"}}) {
+    auto bad = with_setting(base, key, value);
+    ASSERT_FALSE(bad) << key << " = " << value;
+    EXPECT_NE(bad.error().message.find(what), std::string::npos) << key << " = " << value << ": " << bad.error().message;
+  }
 }
 
 }  // namespace

@@ -467,6 +467,38 @@ Result<Config> load_config(const std::filesystem::path& path) {
   return parse_config(text.str(), path.string());
 }
 
+Result<Config> with_setting(const Config& config, const std::string& key, const std::string& value) {
+  if (key.empty() || key.front() == '.' || key.back() == '.' || key.find("..") != std::string::npos)
+    return fail(ErrorCode::invalid_argument, fmt::format("set_param: '{}' is not a setting (expected section.key)", key));
+  YAML::Node leaf;
+  try {
+    leaf = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    return fail(ErrorCode::invalid_argument, fmt::format("set_param: {}: cannot read '{}': {}", key, value, e.msg));
+  }
+  if (!leaf.IsScalar()) return fail(ErrorCode::invalid_argument, fmt::format("set_param: {}: '{}' is not a single value", key, value));
+  // {a: {b: value}} for "a.b", read over a copy of `config` (the reader sets only what it finds).
+  YAML::Node root = leaf;
+  for (std::size_t end = key.size(); end != std::string::npos;) {
+    const std::size_t dot = key.rfind('.', end - 1);
+    const std::string part = key.substr(dot == std::string::npos ? 0 : dot + 1, end - (dot == std::string::npos ? 0 : dot + 1));
+    YAML::Node parent(YAML::NodeType::Map);
+    parent[part] = root;
+    root = parent;
+    end = dot;
+  }
+  Config out = config;
+  std::string error;
+  Reader reader(root, "", "set_param", error);
+  visit(out, reader);
+  reader.finish();
+  if (!error.empty()) return fail(ErrorCode::invalid_argument, error);
+  if (auto ok = validate(out, "set_param"); !ok) return std::unexpected(ok.error());
+  return out;
+}
+
+bool live_setting(const std::string& key) noexcept { return key.rfind("repeat.", 0) == 0 || key.rfind("control.", 0) == 0; }
+
 std::string dump_config(const Config& config) {
   Writer w(0);
   visit(const_cast<Config&>(config), w);

@@ -106,7 +106,8 @@ struct LiveRepeat::Impl {
   std::shared_ptr<const RuntimeSnapshot> make_snapshot(TimeUs t_us, const OdometrySample& o, const sim::SimTruth& truth);
 
   const SimMap& map;
-  const Config& config;
+  Config config;  // control loop: the settings in force (set_param changes them)
+  const bool subpixel_offsets = config.match.subpixel;  // corrections.csv's offsets (fixed at start)
   LiveRepeatOptions options;
   const Clock& clock;
 
@@ -255,7 +256,6 @@ void LiveRepeat::Impl::matcher_loop() {
   std::vector<std::uint32_t> window;
   std::vector<CandidateMatch> matches;
   CorrelationCurves curves;
-  const bool subpixel = config.match.subpixel;
   while (!cancel.load(std::memory_order_relaxed)) {
     if (!frames.take_swap(pkt, std::chrono::milliseconds(20))) continue;
     const RepeatFrame frame{pkt.frame.view(), nullptr, pkt.t_us};
@@ -303,7 +303,7 @@ void LiveRepeat::Impl::matcher_loop() {
     ++corrections;
     CorrectionRow row{pkt.t_us, t_c, took_us, a.goal, a.correction, {}};
     for (std::size_t i = 0; i < a.window.size(); ++i)
-      row.candidates.push_back({a.window[i], subpixel ? a.matches[i].offset_subpx : a.matches[i].offset_px * 1.0,
+      row.candidates.push_back({a.window[i], subpixel_offsets ? a.matches[i].offset_subpx : a.matches[i].offset_px * 1.0,
                                 a.matches[i].score, a.matches[i].rho});
     res.corrections.push_back(std::move(row));
   }
@@ -313,6 +313,20 @@ void LiveRepeat::Impl::handle(const RuntimeCommand& c, TimeUs t_us, const Pose2&
   const MissionState s = pipe.state();
   if (!command_allowed(c, s)) {
     warn(t_us, fmt::format("{} refused: not allowed while {}", command_name(c), to_string(s)));
+    return;
+  }
+  if (const auto* p = std::get_if<SetParamCommand>(&c)) {
+    if (!live_setting(p->key)) {
+      warn(t_us, fmt::format("set_param {} refused: only repeat.* and control.* settings can change while running", p->key));
+      return;
+    }
+    auto next = with_setting(config, p->key, p->value);
+    if (next) {
+      auto ok = pipe.set_config(*next);
+      if (ok) config = std::move(*next);
+      else next = std::unexpected(ok.error());
+    }
+    if (!next) warn(t_us, fmt::format("set_param {} refused: {}", p->key, next.error().message));
     return;
   }
   if (const auto* t = std::get_if<TeleopCommand>(&c)) {

@@ -158,6 +158,21 @@ Result<void> RepeatPipeline::operate(MissionEvent event, const Pose2& T_odom_bas
   return {};
 }
 
+Result<void> RepeatPipeline::set_config(const Config& config) {
+  LocaliserConfig lc = method_localiser(config, options_, localiser_.config().goal_spacing_m);
+  if (auto ok = localiser_.set_config(lc); !ok) return ok;
+  PolarConfig pc = config.polar_config();
+  pc.speed_mps = options_.speed_mps;
+  SmcConfig sc = config.smc_config();
+  sc.speed_mps = options_.speed_mps;
+  polar_ = PolarController(pc, config.control.limits);
+  smc_ = SlidingModeController(sc, config.control.limits);
+  polar_.reset(last_cmd_);  // the base is moving: the acceleration limits count from its command
+  smc_.reset(last_cmd_);
+  brake_mps2_ = 0.5 * config.control.limits.a_max_mps2;
+  return {};
+}
+
 Result<void> RepeatPipeline::begin_localising(std::vector<std::uint32_t> candidates, bool whole_route, const Pose2& T_odom_base,
                                               TimeUs t_us) {
   auto global = GlobalLocaliser::make(std::move(candidates), localiser_.nodes().size(),
@@ -285,6 +300,7 @@ VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, do
     if (use_polar_) polar_.reset(cmd);
     else smc_.reset(cmd);
   }
+  last_cmd_ = cmd;
   return cmd;
 }
 

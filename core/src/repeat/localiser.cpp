@@ -57,6 +57,21 @@ Localiser::Localiser(std::vector<MapNode> nodes, const LocaliserConfig& config)
   closing_m_ = nodes_.size() > 1 ? (nodes_.front().T_odom_base.t() - nodes_.back().T_odom_base.t()).norm() : 0.0;
 }
 
+Result<void> Localiser::set_config(const LocaliserConfig& c) {
+  if (auto ok = validate(c); !ok) return fail(ok.error().code, "localiser: " + ok.error().message);
+  if (c.goal_spacing_m != config_.goal_spacing_m || c.circular != config_.circular)
+    return fail(ErrorCode::invalid_argument, "localiser: goal_spacing_m and circular belong to the map and cannot change");
+  config_ = c;
+  const auto w = static_cast<std::size_t>(2 * config_.search_half_width + 1);
+  window_.reserve(w);
+  window_offset_.reserve(w);
+  weights_.reserve(w);
+  offsets_.reserve(w);
+  candidates_.reserve(std::max(nodes_.size(), static_cast<std::size_t>(2 * config_.relocalise_half_width + 1)));
+  fill_window();
+  return {};
+}
+
 double Localiser::progress(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) noexcept {
   const Eigen::Vector2d ab = b - a;
   const double len2 = ab.squaredNorm();

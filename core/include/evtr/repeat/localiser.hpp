@@ -116,6 +116,10 @@ class Localiser {
   std::span<const MapNode> nodes() const noexcept { return nodes_; }
   /// The parameters.
   const LocaliserConfig& config() const noexcept { return config_; }
+  /// Changes the parameters while running (an operator's set_param): the goal and the chain are
+  /// kept, the search window follows the new half width. Errors (nothing changed) for a config
+  /// validate() refuses, or one that changes goal_spacing_m or circular (properties of the map).
+  Result<void> set_config(const LocaliserConfig& config);
 
   /// Eq. 5: progress of point p along the segment a -> b (0 at a, 1 at b); 0 for a degenerate segment.
   static double progress(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) noexcept;

@@ -143,4 +143,12 @@ std::string dump_config(const Config& config);
 /// Checks ranges and consistency; the message names the key.
 Result<void> validate(const Config& config, const std::string& name);
 
+/// `config` with one setting changed: `key` is the dotted path ("repeat.g_theta"), `value` its
+/// YAML text ("0.004"). Read and checked by the same rules as a config file; errors name the key.
+Result<Config> with_setting(const Config& config, const std::string& key, const std::string& value);
+
+/// True for the settings a running repeat may change (set_param): the repeat and control
+/// sections (gains, thresholds, limits).
+bool live_setting(const std::string& key) noexcept;
+
 }  // namespace evtr::app

@@ -77,6 +77,10 @@ class RepeatPipeline {
   /// current state is an ErrorCode::state error naming both.
   Result<void> operate(MissionEvent event, const Pose2& T_odom_base, TimeUs t_us, const std::string& why = {});
 
+  /// set_param: takes the repeat and control settings of `config` (gains, thresholds, limits)
+  /// from now on. Errors, changing nothing, for settings the localiser refuses.
+  Result<void> set_config(const Config& config);
+
   /// The mission state (localising, repeating, lost, finished, idle after a refused start).
   MissionState state() const noexcept { return mission_.state(); }
   /// True while frames go to global localisation (localise()).
@@ -143,6 +147,7 @@ class RepeatPipeline {
   bool use_polar_ = false;
   RepeatPipelineOptions options_;
   double brake_mps2_ = 0.0;
+  VelocityCommand last_cmd_{};     // the controller's last command (set_config keeps the ramp from it)
   std::vector<double> to_stop_m_;  // arc length from each node to the next stop node
   Mission mission_;
   bool refused_ = false;

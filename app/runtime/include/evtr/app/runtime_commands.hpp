@@ -28,8 +28,16 @@ struct TeleopCommand {
   double w_radps = 0.0;  ///< yaw rate
 };
 
+/// Change a repeat or control setting live ("repeat.g_theta", "0.004"): checked by the config's
+/// own rules; any other setting is refused with the reason.
+struct SetParamCommand {
+  std::string key;    ///< dotted config key
+  std::string value;  ///< its YAML text
+};
+
 /// One command.
-using RuntimeCommand = std::variant<PauseCommand, ResumeCommand, AbortCommand, EStopCommand, ResetCommand, TeleopCommand>;
+using RuntimeCommand =
+    std::variant<PauseCommand, ResumeCommand, AbortCommand, EStopCommand, ResetCommand, TeleopCommand, SetParamCommand>;
 
 /// "pause", "resume", "abort", "estop", "reset", "teleop".
 std::string_view command_name(const RuntimeCommand& command) noexcept;
