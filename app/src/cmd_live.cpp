@@ -1,5 +1,6 @@
 // evtr repeat: the live runtime headless (docs/runtime.md). The source and base come from the
-// device grammar; today the simulator in real time (`--source sim:WORLD`, `--base sim`).
+// device grammar: the simulator in real time (`--source sim:WORLD`, `--base sim`) or a recording
+// (`--source file:DIR`, `--base file`), paced (--realtime) or as fast as it goes.
 #include <atomic>
 #include <csignal>
 #include <filesystem>
@@ -33,27 +34,36 @@ struct LiveRepeatCli {
   bool no_global = false;
   bool no_plots = false;
   bool force = false;
+  bool realtime = false;
 };
 
-// `--source sim:WORLD[:ROUTE]`: the world must be the map's (it was taught there).
-Result<void> check_devices(const LiveRepeatCli& o, const app::SimMap& map) {
-  if (o.source.rfind("sim:", 0) != 0) {
-    if (o.source.rfind("file:", 0) == 0 || o.source.rfind("evk4", 0) == 0)
-      return fail(ErrorCode::unsupported, fmt::format("--source {}: not available yet; the live runtime runs on the simulator "
-                                                      "(sim:WORLD) for now (docs/runtime.md)", o.source));
-    return fail(ErrorCode::invalid_argument, fmt::format("--source {}: expected sim:WORLD[:ROUTE]", o.source));
+}  // namespace
+
+// The devices of `--source` and `--base` for a repeat of `map`: the simulator of the map's world
+// (and route), or a recording.
+Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, const std::string& base, bool realtime,
+                                                     const app::SimMap& map, const app::LiveRepeatOptions& opt,
+                                                     const app::Config& config) {
+  auto spec = app::parse_devices(source, base);
+  if (!spec) return std::unexpected(spec.error());
+  if (spec->kind == app::DeviceSpec::Kind::file) {
+    auto dev = app::make_file_devices(spec->dir, {realtime, config.open_options()});
+    if (!dev) return std::unexpected(dev.error());
+    return std::move(*dev);
   }
-  const std::string spec = o.source.substr(4);
-  const auto colon = spec.find(':');
-  const std::string world = spec.substr(0, colon), route = colon == std::string::npos ? "" : spec.substr(colon + 1);
-  if (world != map.world.name)
-    return fail(ErrorCode::invalid_argument, fmt::format("--source {}: the map {} was taught in world '{}'", o.source, o.map, map.world.name));
-  if (!route.empty() && route != map.route)
-    return fail(ErrorCode::invalid_argument, fmt::format("--source {}: the map {} was taught on route '{}'", o.source, o.map, map.route));
-  if (!o.base.empty() && o.base != "sim")
-    return fail(ErrorCode::invalid_argument, fmt::format("--base {}: with --source sim: the base is the simulator's (sim)", o.base));
-  return {};
+  if (realtime) return fail(ErrorCode::invalid_argument, "--realtime: only for --source file: (the simulator always runs in real time)");
+  if (spec->world != map.world.name)
+    return fail(ErrorCode::invalid_argument, fmt::format("--source {}: the map {} was taught in world '{}'", source,
+                                                         map.dir.string(), map.world.name));
+  if (!spec->route.empty() && spec->route != map.route)
+    return fail(ErrorCode::invalid_argument, fmt::format("--source {}: the map {} was taught on route '{}'", source,
+                                                         map.dir.string(), map.route));
+  auto dev = app::repeat_sim_devices(map, opt);
+  if (!dev) return std::unexpected(dev.error());
+  return std::unique_ptr<app::Devices>(std::move(*dev));
 }
+
+namespace {
 
 int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   auto config = effective_config(global);
@@ -71,15 +81,17 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   if (auto ok = app::check(opt); !ok) return report(ok.error());
   auto map = app::load_sim_map(o.map);
   if (!map) return report(map.error());
-  if (auto ok = check_devices(o, *map); !ok) return report(ok.error());
+  auto devices = repeat_devices(o.source, o.base, o.realtime, *map, opt, *config);
+  if (!devices) return report(devices.error());
+  const bool paced = (*devices)->paced();
   std::error_code ec;
   if (fs::exists(o.out, ec) && !fs::is_empty(o.out, ec) && !o.force)
     return report({ErrorCode::invalid_argument, o.out + ": run directory exists and is not empty (use --force to replace it)"});
   app::SteadyClock clock;
-  auto live = app::LiveRepeat::make(*map, *config, opt, clock);
+  auto live = app::LiveRepeat::make(*map, *config, opt, clock, std::move(*devices));
   if (!live) return report(live.error());
   std::signal(SIGINT, on_sigint);
-  Progress progress(fmt::format("repeat {} {} (real time)", map->world.name, o.method), 1000);
+  Progress progress(fmt::format("repeat {} {} ({})", map->world.name, o.method, paced ? "real time" : "as fast as it goes"), 1000);
   auto run = (*live)->run([&](double f) { progress.update(static_cast<std::uint64_t>(f * 1000.0)); });
   progress.done();
   std::signal(SIGINT, SIG_DFL);
@@ -105,8 +117,10 @@ void register_live(CLI::App& app, Registry& registry) {
   auto o = std::make_shared<LiveRepeatCli>();
   auto* cmd = app.add_subcommand("repeat", "Repeat a map with the live runtime (threads, real time), headless: result.json, CSVs, plots");
   cmd->add_option("--map", o->map, "Map directory (from `evtr sim teach`)")->required();
-  cmd->add_option("--source", o->source, "Camera: sim:WORLD[:ROUTE] (the simulator in real time)")->required();
-  cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:)");
+  cmd->add_option("--source", o->source, "Camera: sim:WORLD[:ROUTE] (the simulator in real time) or file:DIR (a recording)")
+      ->required();
+  cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:) or file (with --source file:)");
+  cmd->add_flag("--realtime", o->realtime, "With --source file: replay at the recording's pace (default: as fast as it goes)");
   cmd->add_option("--method", o->method, "event, event-time or odom")->capture_default_str();
   cmd->add_option("--out", o->out, "Run directory to create")->required();
   cmd->add_option("--seed", o->seed, "Simulator seed (other odometry errors than the teach's)")->capture_default_str();

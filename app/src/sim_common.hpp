@@ -2,6 +2,7 @@
 // What the simulator's commands share (app/src/cmd_sim.cpp, app/src/cmd_sim_runs.cpp).
 
 #include <filesystem>
+#include <memory>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -9,6 +10,7 @@
 #include "commands.hpp"
 #include "evtr/common/pose.hpp"
 #include "evtr/common/result.hpp"
+#include "evtr/app/live_repeat.hpp"
 #include "evtr/hw/sim/world.hpp"
 
 namespace evtr::cli {
@@ -21,6 +23,11 @@ Result<std::filesystem::path> worlds_dir();
 Result<sim::World> load_named_world(const std::string& arg);
 /// "X,Y,YAW_DEG" (metres, degrees) -> pose; the message names --pose.
 Result<Pose2> parse_pose(const std::string& s);
+/// The devices of `--source` and `--base` for a live repeat of `map` (app/src/cmd_live.cpp): the
+/// simulator of the map's world, or a recording (paced when `realtime`).
+Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, const std::string& base, bool realtime,
+                                                     const app::SimMap& map, const app::LiveRepeatOptions& options,
+                                                     const app::Config& config);
 /// evtr sim teach / repeat / table / ablation, under the `sim` subcommand.
 void register_sim_runs(CLI::App& sim, Registry& registry);
 /// evtr sim table / ablation (app/src/cmd_suite.cpp); called by register_sim_runs.

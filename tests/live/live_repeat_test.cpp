@@ -116,18 +116,20 @@ TEST_F(LiveRepeatSmoke, ADeviceFaultStopsTheRobot) {
   for (const bool camera : {true, false}) {
     SteadyClock clock;
     LiveRepeatOptions o;
-    LiveRepeat* self = nullptr;
+    sim::LiveSim* sim = nullptr;
     TimeUs cut_at = -1;
     o.on_snapshot = [&](const RuntimeSnapshot& s) {
       if (cut_at < 0 && s.state == MissionState::repeating && s.goal >= static_cast<std::int64_t>(s.nodes / 5)) {
-        if (camera) self->devices().unplug_camera(true);
-        else self->devices().cut_base_link(true);
+        if (camera) sim->unplug_camera(true);
+        else sim->cut_base_link(true);
         cut_at = s.t_us;
       }
     };
-    auto live = LiveRepeat::make(*map_, Config{}, o, clock);
+    auto devices = repeat_sim_devices(*map_, o);
+    ASSERT_TRUE(devices) << devices.error().message;
+    sim = &(*devices)->live_sim();
+    auto live = LiveRepeat::make(*map_, Config{}, o, clock, std::move(*devices));
     ASSERT_TRUE(live) << live.error().message;
-    self = live->get();
     auto run = (*live)->run();
     ASSERT_TRUE(run) << run.error().message;
     EXPECT_EQ(run->evaluation.summary.failure_reason, "fault") << run->detail;

@@ -1,6 +1,6 @@
 // The live driver: three threads over one RepeatPipeline (docs/runtime.md).
-//   source:  steps the simulator to the clock, frames its events, puts each frame in `frames_`
-//            (NewestSlot: the matcher only ever wants the newest frame).
+//   source:  steps the devices (the simulator, a recording) to the clock, frames their events,
+//            puts each frame in `frames_` (NewestSlot: the matcher only ever wants the newest).
 //   matcher: takes the newest frame; localises with it or matches it against the window, then
 //            applies the match at the odometry pose and time of its completion.
 //   control: the caller's thread, at control_rate_hz: operator commands, the observer, the
@@ -19,12 +19,12 @@
 #include <fmt/format.h>
 
 #include "evtr/app/framing.hpp"
+#include "evtr/app/histogram.hpp"
 #include "evtr/app/observer.hpp"
 #include "evtr/app/repeat_pipeline.hpp"
 #include "evtr/common/log.hpp"
 #include "evtr/control/velocity_limits.hpp"
 #include "evtr/frames/binning.hpp"
-#include "evtr/hw/sim/live_sim.hpp"
 #include "evtr/metrics/summary.hpp"
 #include "run_io.hpp"
 
@@ -35,8 +35,9 @@ namespace {
 // A frame on its way from the source thread to the matcher.
 struct FramePacket {
   BinaryFrame frame;
-  TimeUs t_us = 0;   // frame time (simulated)
-  Pose2 pose;        // odometry at that time
+  TimeUs t_us = 0;         // frame time (devices' time)
+  Pose2 pose;              // odometry at that time
+  TimeUs made_clock_us = 0;  // the clock when its last event was framed
 };
 
 // The most recent match latencies, for the snapshot's p50 / p99.
@@ -90,8 +91,8 @@ Result<void> check(const LiveRepeatOptions& o) {
 
 struct LiveRepeat::Impl {
   Impl(const SimMap& m, const Config& c, const LiveRepeatOptions& o, const Clock& k, RepeatPipeline p, RepeatObserver obs,
-       std::unique_ptr<sim::LiveSim> s, std::optional<MapFramer> f)
-      : map(m), config(c), options(o), clock(k), pipe(std::move(p)), observer(std::move(obs)), live(std::move(s)),
+       std::unique_ptr<Devices> d, std::optional<MapFramer> f)
+      : map(m), config(c), options(o), clock(k), pipe(std::move(p)), observer(std::move(obs)), dev(std::move(d)),
         framer(std::move(f)),
         frames("frames", FramePacket{BinaryFrame{m.map.parameters.frame.width, m.map.parameters.frame.height,
                                                  std::vector<std::uint8_t>(static_cast<std::size_t>(m.map.parameters.frame.width) *
@@ -103,7 +104,7 @@ struct LiveRepeat::Impl {
   void matcher_loop();
   void handle(const RuntimeCommand& c, TimeUs t_us, const Pose2& pose);
   void warn(TimeUs t_us, std::string message);
-  std::shared_ptr<const RuntimeSnapshot> make_snapshot(TimeUs t_us, const OdometrySample& o, const sim::SimTruth& truth);
+  std::shared_ptr<const RuntimeSnapshot> make_snapshot(TimeUs t_us, const OdometrySample& o, const std::optional<GroundTruth>& truth);
 
   const SimMap& map;
   Config config;  // control loop: the settings in force (set_param changes them)
@@ -122,14 +123,17 @@ struct LiveRepeat::Impl {
   std::deque<LogLine> log;
   std::optional<Error> failure;
 
-  std::unique_ptr<sim::LiveSim> live;  // stepped by the source thread only
+  std::unique_ptr<Devices> dev;        // stepped by the source thread only
   std::optional<MapFramer> framer;     // source thread only (none for odometry only)
   NewestSlot<FramePacket> frames;
   DropRing<RuntimeCommand> commands;
   std::atomic<bool> cancel{false};
   std::atomic<std::uint64_t> events{0}, frames_made{0};
   std::atomic<TimeUs> last_match_us{0};
-  std::atomic<TimeUs> last_camera_us{0};  // simulated time of the camera's last delivery
+  std::atomic<TimeUs> last_camera_us{0};  // devices' time of the camera's last delivery
+  LatencyHistogram frame_to_correction;   // clock: a frame's last event -> its correction applied (under pipe_mutex)
+  LatencyHistogram correction_to_command; // devices' time: a correction -> the control tick that used it (control loop)
+  std::atomic<TimeUs> last_correction_us{-1};
   // The source thread steps the world at most to control_until_us: the end of the control period
   // whose command the base has. So every period runs with its own command, and a control loop
   // that falls behind slows the simulated clock rather than leaving a command in force too long.
@@ -144,16 +148,30 @@ struct LiveRepeat::Impl {
   Rate event_rate, frame_rate, correction_rate;
   std::uint64_t seq = 0;
   TimeUs clock0_us = 0, sim0_us = 0;
+  double wall_s = 0.0;  // of run(), once it returned
 };
 
 LiveRepeat::LiveRepeat(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 LiveRepeat::~LiveRepeat() = default;
 
-sim::LiveSim& LiveRepeat::devices() noexcept { return *impl_->live; }
+Devices& LiveRepeat::devices() noexcept { return *impl_->dev; }
+
+Result<std::unique_ptr<SimDevices>> repeat_sim_devices(const SimMap& m, const LiveRepeatOptions& o) {
+  const sim::Route* route = m.world.find_route(m.route);
+  if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
+  return SimDevices::make(m.world, repeat_sim_config(o.run), o.run.start.value_or(route->start));
+}
 
 Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Config& config, const LiveRepeatOptions& o,
                                                      const Clock& clock) {
+  auto dev = repeat_sim_devices(m, o);
+  if (!dev) return std::unexpected(dev.error());
+  return make(m, config, o, clock, std::move(*dev));
+}
+
+Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Config& config, const LiveRepeatOptions& o,
+                                                     const Clock& clock, std::unique_ptr<Devices> dev) {
   if (auto ok = check(o); !ok) return std::unexpected(ok.error());
   if (uses_gray(o.run.method))
     return fail(ErrorCode::unsupported, fmt::format("--method {}: the live driver frames events only (the NCC baselines run in `evtr sim repeat`)",
@@ -170,11 +188,16 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   auto observer = RepeatObserver::make(m, o.run.off_route_m,
                                        repeat_budget_s(o.run.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed));
   if (!observer) return std::unexpected(observer.error());
-  auto sim = sim::Simulator::make(m.world, sc, o.run.start.value_or(route->start));
-  if (!sim) return std::unexpected(sim.error());
-  auto binning = Binning::make(sc.sensor, m.map.parameters.binning);
+  if (dev == nullptr) return fail(ErrorCode::invalid_argument, "live repeat: no devices");
+  if (!dev->truth())
+    return fail(ErrorCode::unsupported, "--source: the live repeat checks the run against ground truth, and these devices have "
+                                        "none (a recording needs its groundtruth.csv)");
+  auto binning = Binning::make(dev->sensor(), m.map.parameters.binning);
   if (!binning) return std::unexpected(binning.error());
-  if (binning->frame() != m.map.parameters.frame) return fail(ErrorCode::format, "map: frame size does not match the simulated sensor");
+  if (binning->frame() != m.map.parameters.frame)
+    return fail(ErrorCode::format, fmt::format("map: its {}x{} frames do not match the camera's {}x{} sensor at binning {}",
+                                               m.map.parameters.frame.width, m.map.parameters.frame.height, dev->sensor().width,
+                                               dev->sensor().height, m.map.parameters.binning));
   std::optional<MapFramer> framer;
   if (uses_events(o.run.method)) {
     auto made = MapFramer::make(m.map.parameters, *binning,
@@ -183,7 +206,7 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
     framer.emplace(std::move(*made));
   }
   auto impl = std::make_unique<Impl>(m, config, o, clock, std::move(*pipe), std::move(*observer),
-                                     std::make_unique<sim::LiveSim>(std::move(*sim)), std::move(*framer));
+                                     std::move(dev), std::move(framer));
   impl->res.method = method_name(o.run.method);
   impl->res.world = m.world.name;
   impl->res.route = m.route;
@@ -192,6 +215,25 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   impl->res.seed = o.run.seed;
   impl->res.teach_truth = m.truth;
   return std::unique_ptr<LiveRepeat>(new LiveRepeat(std::move(impl)));
+}
+
+LiveRunStats LiveRepeat::stats() const {
+  Impl& m = *impl_;
+  std::lock_guard lock(m.pipe_mutex);
+  LiveRunStats s;
+  s.events = m.events.load();
+  s.frames = m.frames_made.load();
+  s.frame_slot = m.frames.stats();
+  s.command_ring = m.commands.stats();
+  s.corrections = static_cast<std::uint64_t>(m.corrections);
+  s.frame_to_correction_p50_us = m.frame_to_correction.percentile(50.0);
+  s.frame_to_correction_p99_us = m.frame_to_correction.percentile(99.0);
+  s.frame_to_correction_max_us = m.frame_to_correction.max();
+  s.correction_to_command_p50_us = m.correction_to_command.percentile(50.0);
+  s.correction_to_command_p99_us = m.correction_to_command.percentile(99.0);
+  s.wall_s = m.wall_s;
+  s.devices_s = to_seconds(m.dev->now_us() - m.sim0_us);
+  return s;
 }
 
 void LiveRepeat::post(RuntimeCommand command) {
@@ -213,32 +255,39 @@ void LiveRepeat::Impl::source_loop() {
                                  std::vector<std::uint8_t>(static_cast<std::size_t>(map.map.parameters.frame.width) *
                                                            static_cast<std::size_t>(map.map.parameters.frame.height))},
                      0, {}};
-  const auto sink = [&](std::span<const Event> ev, const OdometrySample& before, const OdometrySample& after) {
+  const auto sink = [&](std::span<const Event> ev, const OdometrySpan& odometry) {
     events.fetch_add(ev.size(), std::memory_order_relaxed);
-    last_camera_us.store(after.t_us, std::memory_order_relaxed);
+    last_camera_us.store(odometry.after.t_us, std::memory_order_relaxed);
     while (framer && !ev.empty()) {
       ev = ev.subspan(framer->push(ev));
       if (!framer->frame_ready()) continue;
+      pkt.t_us = framer->frame_time_us();
+      if (!odometry.known) continue;  // no odometry for it (before a recording's log)
       const FrameView f = framer->frame();
       std::copy_n(f.data, pkt.frame.data.size(), pkt.frame.data.begin());
-      pkt.t_us = framer->frame_time_us();
-      pkt.pose = detail::interpolate(before, after, pkt.t_us);
+      pkt.pose = detail::interpolate(odometry.before, odometry.after, pkt.t_us);
+      pkt.made_clock_us = clock.now_us();
       frames.put_swap(pkt);
       frames_made.fetch_add(1, std::memory_order_relaxed);
     }
   };
   constexpr TimeUs kChunkUs = 5'000;
-  while (!cancel.load(std::memory_order_relaxed)) {
+  const bool paced = dev->paced();
+  while (!cancel.load(std::memory_order_relaxed) && !dev->ended()) {
     const TimeUs limit = control_until_us.load(std::memory_order_acquire);
     const TimeUs real = sim0_us + (clock.now_us() - clock0_us);
-    const TimeUs now = live->now_us();
-    const TimeUs target = std::min(real, limit);
+    const TimeUs now = dev->now_us();
+    const TimeUs target = paced ? std::min(real, limit) : limit;
     if (now < target) {
-      live->step_to(std::min(target, now + kChunkUs), sink);
+      auto ok = dev->step_to(std::min(target, now + kChunkUs), sink);
+      if (!ok) {
+        std::lock_guard lock(pipe_mutex);
+        failure = ok.error();
+      }
       sync_cv.notify_all();
       continue;
     }
-    if (limit <= real) {  // waiting for the control loop's next command
+    if (!paced || limit <= real) {  // waiting for the control loop's next command
       std::unique_lock lock(sync_mutex);
       sync_cv.wait_for(lock, std::chrono::milliseconds(10),
                        [&] { return control_until_us.load() != limit || cancel.load(); });
@@ -276,8 +325,8 @@ void LiveRepeat::Impl::matcher_loop() {
     const auto t0 = std::chrono::steady_clock::now();
     auto ok = pipe.matcher().match(frame, window, matches, &curves);
     const double took_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    auto odom = live->base().odometry();
-    const TimeUs t_c = live->now_us();
+    auto odom = dev->base().odometry();  // the odometry at completion
+    const TimeUs t_c = dev->now_us();
     std::lock_guard lock(pipe_mutex);
     if (!ok) {
       failure = ok.error();
@@ -301,6 +350,8 @@ void LiveRepeat::Impl::matcher_loop() {
                            same_window ? curves : CorrelationCurves{}, a.correction};
     if (!a.correction.applied) continue;
     ++corrections;
+    frame_to_correction.add(static_cast<double>(clock.now_us() - pkt.made_clock_us));
+    last_correction_us.store(t_c);
     CorrectionRow row{pkt.t_us, t_c, took_us, a.goal, a.correction, {}};
     for (std::size_t i = 0; i < a.window.size(); ++i)
       row.candidates.push_back({a.window[i], subpixel_offsets ? a.matches[i].offset_subpx : a.matches[i].offset_px * 1.0,
@@ -344,7 +395,7 @@ void LiveRepeat::Impl::handle(const RuntimeCommand& c, TimeUs t_us, const Pose2&
 }
 
 std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_us, const OdometrySample& o,
-                                                                       const sim::SimTruth& truth) {
+                                                                       const std::optional<GroundTruth>& truth) {
   auto s = std::make_shared<RuntimeSnapshot>();
   s->seq = ++seq;
   s->t_us = t_us;
@@ -352,7 +403,7 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   s->reason = pipe.reason();
   s->allowed = allowed_commands(s->state);
   s->odometry = o;
-  s->truth = truth.T_world_base;
+  if (truth) s->truth = truth->T_world_base;
   s->goal = pipe.start_node() ? static_cast<std::int64_t>(pipe.localiser().goal().index) : -1;
   s->nodes = map.map.nodes.size();
   s->command = sent;
@@ -365,8 +416,8 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   const TimeUs wall = clock.now_us() - clock0_us;
   s->realtime_factor = wall > 0 ? static_cast<double>(t_us - sim0_us) / static_cast<double>(wall) : 1.0;
   s->queues = {frames.stats(), commands.stats()};
-  s->camera = framer ? "sim: ok" : "none (odometry only)";
-  s->base = truth.collided ? "sim: collided" : "sim: ok";
+  s->camera = framer ? dev->camera_status() : "none (odometry only)";
+  s->base = dev->base_status();
   s->teleop_active = teleop_at_us >= 0;
   s->log.assign(log.begin(), log.end());
   return s;
@@ -377,9 +428,9 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
   const TimeUs period_us = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / m.options.control_rate_hz)));
   m.clock0_us = m.clock.now_us();
-  m.sim0_us = m.live->now_us();
+  m.sim0_us = m.dev->now_us();
   {
-    auto o = m.live->base().odometry();
+    auto o = m.dev->base().odometry();
     if (!o) return std::unexpected(o.error());
     std::lock_guard lock(m.pipe_mutex);
     if (auto ok = m.pipe.start(o->T_odom_base, m.sim0_us); !ok) return std::unexpected(ok.error());
@@ -401,16 +452,18 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   m.control_until_us.store(m.sim0_us);
   m.last_camera_us.store(m.sim0_us);
   OdometrySample last_odom{};
-  if (auto o = m.live->base().odometry()) last_odom = *o;
+  if (auto o = m.dev->base().odometry()) last_odom = *o;
   for (TimeUs t = m.sim0_us;; t += period_us) {
     {  // the control loop runs on the simulated clock: tick when the world has reached t
       std::unique_lock lock(m.sync_mutex);
-      while (m.live->now_us() < t) m.sync_cv.wait_for(lock, std::chrono::milliseconds(10));
+      while (m.dev->now_us() < t && !m.dev->ended()) m.sync_cv.wait_for(lock, std::chrono::milliseconds(10));
     }
-    auto read = m.live->base().odometry();
+    const bool out_of_data = m.dev->now_us() < t;  // a recording ended before this tick
+    auto read = m.dev->base().odometry();
     if (read) last_odom = *read;
     const OdometrySample* odom = &last_odom;
-    const sim::SimTruth truth = m.live->truth();
+    const std::optional<GroundTruth> truth = m.dev->truth();  // make() checked that there is one
+    if (const TimeUs tc = m.last_correction_us.exchange(-1); tc >= 0) m.correction_to_command.add(static_cast<double>(t - tc));
     VelocityCommand cmd{};
     bool ended = false;
     {
@@ -418,7 +471,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
       if (m.failure) return std::unexpected(*m.failure);
       // Device faults stop the robot and latch until reset (here: the run ends, nobody resets).
       std::string fault;
-      if (!m.live->base().link_ok() || !read) fault = "base: link lost (" + (read ? std::string("no feedback") : read.error().message) + ")";
+      if (!m.dev->base().link_ok() || !read) fault = "base: link lost (" + (read ? std::string("no feedback") : read.error().message) + ")";
       else if (m.framer && to_seconds(t - m.last_camera_us.load()) > m.options.camera_stall_s)
         fault = fmt::format("camera: no data for {:.1f} s", to_seconds(t - m.last_camera_us.load()));
       if (!fault.empty() && m.pipe.state() != MissionState::fault && m.pipe.state() != MissionState::estop) {
@@ -426,7 +479,12 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
         m.warn(t, "fault: " + fault);
       }
       while (auto c = m.commands.pop(std::chrono::microseconds(0))) m.handle(*c, t, odom->T_odom_base);
-      ended = m.observer.step({t, *odom, truth.T_world_base, truth.collided, truth.collision_us, m.sent}, m.pipe, m.res);
+      ended = m.observer.step({t, *odom, truth->T_world_base, truth->collided, truth->collision_us, m.sent}, m.pipe, m.res);
+      if (!ended && out_of_data) {  // the recording is over before the route: "incomplete"
+        m.observer.end({});
+        m.res.detail = fmt::format("the recording ended at t = {:.1f} s", to_seconds(m.dev->now_us()));
+        ended = true;
+      }
       if (!ended && m.options.interrupt != nullptr && m.options.interrupt->load()) {  // Ctrl-C: outputs complete, "aborted"
         if (command_allowed(AbortCommand{}, m.pipe.state())) (void)m.pipe.operate(MissionEvent::abort, odom->T_odom_base, t);
         m.observer.end({.aborted = true});
@@ -452,7 +510,9 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
           m.res.localisation_failed = true;
           ended = true;
         }
-        m.pipe.advance(odom->T_odom_base);
+        // Devices that do not follow the commands (a recording) take the open-loop rule.
+        if (m.dev->driven()) m.pipe.advance(odom->T_odom_base);
+        else m.pipe.advance_passed(odom->T_odom_base);
       }
       // Safety. Teleop drives only when the pipeline does not, and only while it is fresh.
       if (m.teleop_at_us >= 0 && t - m.teleop_at_us > from_seconds(m.options.teleop_timeout_s))
@@ -475,7 +535,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
     }
     // A refused command (link down, or after a collision) is what the fault and the observer
     // above report; the base's own watchdog stops the robot then.
-    (void)(ended ? m.live->base().stop() : m.live->base().command(cmd));
+    (void)(ended ? m.dev->base().stop() : m.dev->base().command(cmd));
     m.sent = cmd;
     m.control_until_us.store(t + period_us, std::memory_order_release);
     m.sync_cv.notify_all();
@@ -506,7 +566,8 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   m.res.skipped_frames = m.frames.stats().dropped;
   if (auto ok = evaluate(m.map, m.observer.outcome(), m.corrections, m.all_latencies_us, m.res); !ok)
     return std::unexpected(ok.error());
-  m.res.duration_s = to_seconds(m.live->now_us() - m.sim0_us);
+  m.res.duration_s = to_seconds(m.dev->now_us() - m.sim0_us);
+  m.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   m.res.best_rho_p50 = percentile_nearest_rank(m.best_rhos, 50.0);
   m.res.best_score_p50 = percentile_nearest_rank(m.best_scores, 50.0);
   m.observer.summarise(m.res);

@@ -8,6 +8,7 @@
 
 #include "evtr/common/result.hpp"
 #include "evtr/frames/binning.hpp"
+#include "evtr/control/robot_base.hpp"
 #include "evtr/frames/window.hpp"
 #include "evtr/map/map_store.hpp"
 
@@ -27,6 +28,15 @@ Result<void> with_map_framer(const MapParameters& p, const Binning& binning, Run
   if (!framer) return std::unexpected(framer.error());
   return run(*framer);
 }
+
+/// The odometry around a span of events: a frame made in it gets the pose interpolated between the
+/// two (clamped to them), or none when `known` is false (a recording's events before its
+/// odometry log starts: framed, so the windows slide as they would, but given no pose).
+struct OdometrySpan {
+  OdometrySample before;  ///< at or before the first event
+  OdometrySample after;   ///< at or after the last event
+  bool known = true;      ///< false: no odometry for these events
+};
 
 /// The framer of a map's window kind, or of the other kind (the time-window ablation repeats a
 /// count-window map with time windows): one type for drivers that do not care which.

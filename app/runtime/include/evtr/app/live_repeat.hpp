@@ -1,8 +1,9 @@
 #pragma once
-/// The threaded live driver of a repeat (DESIGN.md section 4, docs/runtime.md), on the simulator
-/// in real time: a source thread steps the world and frames its events, a matcher thread takes
-/// the newest frame from a single slot and matches it, and the control loop (the caller's thread)
-/// runs at a fixed rate: operator commands, the pipeline's command, the safety rules, the base.
+/// The threaded live driver of a repeat (DESIGN.md section 4, docs/runtime.md), on devices (the
+/// simulator in real time, a recording paced or as fast as it goes): a source thread steps the
+/// devices and frames their events, a matcher thread takes the newest frame from a single slot
+/// and matches it, and the control loop (the caller's thread) runs at a fixed rate of the
+/// devices' time: operator commands, the pipeline's command, the safety rules, the base.
 /// The pipeline (RepeatPipeline) and the observer (RepeatObserver) are the stepped driver's.
 
 #include <atomic>
@@ -13,10 +14,10 @@
 
 #include "evtr/app/clock.hpp"
 #include "evtr/app/config.hpp"
+#include "evtr/app/devices.hpp"
 #include "evtr/app/runtime_commands.hpp"
 #include "evtr/app/sim_runs.hpp"
 #include "evtr/app/snapshot.hpp"
-#include "evtr/hw/sim/live_sim.hpp"
 
 namespace evtr::app {
 
@@ -37,13 +38,36 @@ struct LiveRepeatOptions {
 /// Errors for options the live driver cannot run with, named by their flags.
 Result<void> check(const LiveRepeatOptions& options);
 
+/// The simulator devices of a repeat of `map` (its world, the options' seed and start pose).
+Result<std::unique_ptr<SimDevices>> repeat_sim_devices(const SimMap& map, const LiveRepeatOptions& options);
+
+/// The driver's own timing figures of a finished run (`evtr bench live`, docs/performance.md).
+struct LiveRunStats {
+  std::uint64_t events = 0;               ///< events the source delivered
+  std::uint64_t frames = 0;               ///< frames made
+  QueueStats frame_slot;                  ///< the newest-wins frame slot (replaced = frames the matcher never saw)
+  QueueStats command_ring;                ///< the operator command ring (dropped = refused when full)
+  std::uint64_t corrections = 0;          ///< corrections applied
+  double frame_to_correction_p50_us = 0;  ///< wall clock, a frame's last event -> its correction applied
+  double frame_to_correction_p99_us = 0;
+  double frame_to_correction_max_us = 0;
+  double correction_to_command_p50_us = 0;  ///< devices' time, a correction -> the control tick that used it
+  double correction_to_command_p99_us = 0;
+  double wall_s = 0;                      ///< wall-clock time of the run
+  double devices_s = 0;                   ///< devices' time the run covered
+};
+
 /// One live repeat. Thread contract: run() on one thread (it is the control loop and owns the
 /// other two threads, which it joins before returning); post() and snapshot() from any thread.
 class LiveRepeat {
  public:
-  /// A repeat of `map` on the simulator, timed by `clock` (steady live, manual in tests).
+  /// A repeat of `map` on the simulator (repeat_sim_devices), timed by `clock` (steady live,
+  /// manual in tests).
   static Result<std::unique_ptr<LiveRepeat>> make(const SimMap& map, const Config& config, const LiveRepeatOptions& options,
                                                   const Clock& clock);
+  /// A repeat of `map` on `devices` (they need ground truth: the observer checks the run with it).
+  static Result<std::unique_ptr<LiveRepeat>> make(const SimMap& map, const Config& config, const LiveRepeatOptions& options,
+                                                  const Clock& clock, std::unique_ptr<Devices> devices);
   ~LiveRepeat();
   LiveRepeat(const LiveRepeat&) = delete;
   LiveRepeat& operator=(const LiveRepeat&) = delete;
@@ -55,8 +79,10 @@ class LiveRepeat {
   std::shared_ptr<const RuntimeSnapshot> snapshot() const { return board_.get(); }
   /// Runs the repeat to its end (success, failure, abort) and returns what `sim repeat` returns.
   Result<SimRepeatResult> run(const RunProgress& progress = {});
-  /// The simulated devices, to unplug the camera or cut the base link (tests, demonstrations).
-  sim::LiveSim& devices() noexcept;
+  /// The devices.
+  Devices& devices() noexcept;
+  /// Timing figures, once run() has returned.
+  LiveRunStats stats() const;
 
  private:
   struct Impl;

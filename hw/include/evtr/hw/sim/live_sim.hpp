@@ -50,10 +50,14 @@ class LiveSim {
   /// Unplugs (true) or plugs back (false) the simulated camera: while unplugged, step_to() moves
   /// the world but delivers no camera data. Any thread.
   void unplug_camera(bool unplugged) noexcept { camera_unplugged_.store(unplugged); }
+  /// True while the camera is unplugged.
+  bool camera_unplugged() const noexcept { return camera_unplugged_.load(); }
   /// Cuts (true) or restores (false) the simulated base link: while cut, commands and odometry
   /// fail, and the robot stops by its own watchdog 500 ms after the cut (as the Scout Mini's
   /// firmware does after its last command). Any thread.
   void cut_base_link(bool cut) noexcept { link_cut_.store(cut); }
+  /// True while the base link is cut.
+  bool base_link_cut() const noexcept { return link_cut_.load(); }
 
  private:
   class Base final : public RobotBase {

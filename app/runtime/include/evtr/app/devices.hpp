@@ -1,0 +1,129 @@
+#pragma once
+/// The live runtime's devices (docs/runtime.md, "Devices"): a camera, a robot base and, in the
+/// simulator, ground truth, behind the one interface the live drivers use. `--source` names the
+/// camera and `--base` the base:
+///   --source sim:WORLD[:ROUTE]  the simulator in real time; --base sim (its default) is the same
+///                               simulated robot, with ground truth
+///   --source file:DIR           a recording (events.raw, odometry.csv, groundtruth.csv when
+///                               present: what `evtr sim record` writes), paced by the clock
+///                               (--realtime) or as fast as it goes; --base file (its default)
+///                               is the recording's odometry, and commands are recorded, not driven
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+
+#include "evtr/app/framing.hpp"
+#include "evtr/common/pose.hpp"
+#include "evtr/common/result.hpp"
+#include "evtr/control/robot_base.hpp"
+#include "evtr/events/event.hpp"
+#include "evtr/events/file_reader.hpp"
+#include "evtr/hw/sim/live_sim.hpp"
+#include "evtr/hw/sim/simulator.hpp"
+#include "evtr/hw/sim/world.hpp"
+
+namespace evtr::app {
+
+/// Ground truth of the robot (the simulator's, or a recording's groundtruth.csv).
+struct GroundTruth {
+  Pose2 T_world_base;       ///< base pose in the world
+  bool collided = false;    ///< it has hit something (simulator only)
+  TimeUs collision_us = 0;  ///< when
+};
+
+/// A camera and a base. Thread contract: step_to() is called by one thread (the driver's source
+/// thread, which owns the camera side); every other member may be called from any thread: the
+/// base's command() and stop() from the control thread, its odometry() from any.
+class Devices {
+ public:
+  /// Called by step_to() with events in time order and the odometry around them.
+  using EventSink = std::function<void(std::span<const Event>, const OdometrySpan& odometry)>;
+
+  virtual ~Devices() = default;
+
+  /// Moves the devices' time to t_us, handing the camera's events up to then to `sink`. An error
+  /// (a corrupt recording) ends the run; at the end of a recording it returns without moving.
+  virtual Result<void> step_to(TimeUs t_us, const EventSink& sink) = 0;
+  /// The devices' time now.
+  virtual TimeUs now_us() const noexcept = 0;
+  /// True once no more data will come (the end of a recording); never for the simulator.
+  virtual bool ended() const noexcept = 0;
+  /// True when the devices' time follows the clock (the simulator, --realtime); false when a
+  /// recording goes as fast as it can be read.
+  virtual bool paced() const noexcept = 0;
+  /// True when the commands move the robot (the simulator, a real base); false for a recording.
+  virtual bool driven() const noexcept = 0;
+  /// The base.
+  virtual RobotBase& base() noexcept = 0;
+  /// Ground truth now, when the devices have it.
+  virtual std::optional<GroundTruth> truth() const = 0;
+  /// The camera's sensor geometry.
+  virtual Geometry sensor() const noexcept = 0;
+  /// One line each on the camera and the base, for the snapshot ("sim: ok", "file: 12.0 of 24.8 s").
+  virtual std::string camera_status() const = 0;
+  virtual std::string base_status() const = 0;
+};
+
+/// A parsed `--source` / `--base` pair.
+struct DeviceSpec {
+  enum class Kind { sim, file };
+  Kind kind = Kind::sim;
+  std::string world;            ///< sim: the world's name
+  std::string route;            ///< sim: the route (empty: the map's)
+  std::filesystem::path dir;    ///< file: the recording
+};
+
+/// Parses `--source` and `--base` (empty: the source's own base). Errors name the flag: an
+/// unknown scheme, a base that cannot go with the source, a device not available yet (evk4, scout).
+Result<DeviceSpec> parse_devices(const std::string& source, const std::string& base);
+
+/// The simulator as devices: one simulated robot, its camera half stepped by the source thread
+/// and its base half driven by the control thread (sim::LiveSim), with ground truth.
+class SimDevices final : public Devices {
+ public:
+  /// The world with `config`, the robot starting at `start`.
+  static Result<std::unique_ptr<SimDevices>> make(const sim::World& world, const sim::SimConfig& config, const Pose2& start);
+  explicit SimDevices(std::unique_ptr<sim::LiveSim> live, Geometry sensor) : live_(std::move(live)), sensor_(sensor) {}
+
+  Result<void> step_to(TimeUs t_us, const EventSink& sink) override;
+  TimeUs now_us() const noexcept override { return live_->now_us(); }
+  bool ended() const noexcept override { return false; }
+  bool paced() const noexcept override { return true; }
+  bool driven() const noexcept override { return true; }
+  RobotBase& base() noexcept override { return live_->base(); }
+  std::optional<GroundTruth> truth() const override;
+  Geometry sensor() const noexcept override { return sensor_; }
+  std::string camera_status() const override;
+  std::string base_status() const override;
+  /// The simulator behind: to unplug the camera or cut the base link (tests, demonstrations).
+  sim::LiveSim& live_sim() noexcept { return *live_; }
+
+ private:
+  std::unique_ptr<sim::LiveSim> live_;
+  Geometry sensor_;
+};
+
+/// What a recording is replayed with.
+struct FileDeviceOptions {
+  bool realtime = false;    ///< paced by the clock (otherwise as fast as it goes)
+  OpenOptions open;         ///< how events.raw is opened
+};
+
+/// The files of a recording directory (events.raw, odometry.csv, groundtruth.csv when present).
+struct RecordingFiles {
+  std::filesystem::path events, odometry, groundtruth;  ///< groundtruth empty when absent
+};
+
+/// Finds a recording's files in `dir` (errors name what is missing).
+Result<RecordingFiles> find_recording(const std::filesystem::path& dir);
+
+/// A recording as devices: the files find_recording() finds in `dir`, or the files given.
+Result<std::unique_ptr<Devices>> make_file_devices(const std::filesystem::path& dir, const FileDeviceOptions& options);
+Result<std::unique_ptr<Devices>> make_file_devices(const RecordingFiles& files, const FileDeviceOptions& options);
+
+}  // namespace evtr::app
