@@ -3,6 +3,7 @@
 //   bench correlation: the paper's Table II (four paper-faithful configurations) plus the fast
 //                      path, OpenCV matchTemplate and the naive spatial version.
 //   bench ingest FILE: decode throughput and decode + framing throughput.
+//   bench live:        a recording through the threaded live driver (app/src/cmd_bench_live.cpp).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -337,6 +338,7 @@ void register_bench(CLI::App& app, Registry& registry) {
   ingest->callback([iopt, &registry] { registry.action = [iopt, &registry] { return run_ingest(*iopt, registry.global); }; });
 
   register_bench_sim(*bench, registry);
+  register_bench_live(*bench, registry);
 }
 
 }  // namespace evtr::cli

@@ -50,5 +50,6 @@ void register_live(CLI::App& app, Registry& registry);     ///< evtr repeat (the
 void register_can(CLI::App& app, Registry& registry);      ///< evtr can decode (candump logs of the Scout Mini)
 /// evtr bench sim: call with the `bench` subcommand (app/src/cmd_sim.cpp).
 void register_bench_sim(CLI::App& bench, Registry& registry);
+void register_bench_live(CLI::App& bench, Registry& registry);  ///< evtr bench live (app/src/cmd_bench_live.cpp)
 
 }  // namespace evtr::cli
