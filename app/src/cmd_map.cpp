@@ -11,8 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "evtr/app/framing.hpp"
+#include "evtr/app/devices.hpp"
 #include "evtr/app/logs.hpp"
+#include "evtr/app/teach_pipeline.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/window.hpp"
 #include "evtr/map/map_store.hpp"
@@ -148,61 +149,40 @@ int run_build(const BuildOptions& opt, const GlobalOptions& global) {
   if (opt.window == "time") c.frames.window = app::WindowKind::time;
   if (auto ok = app::validate(c, "options"); !ok) return report(ok.error());
 
-  auto odom = app::read_odometry(opt.odom);
-  if (!odom) return report(odom.error());
-  auto source = open_event_file(opt.events, c.open_options());
-  if (!source) return report(source.error());
-  EventSource& src = **source;
-  auto binning = Binning::make(src.geometry(), c.frames.binning);
+  // The recording is replayed through the teach pipeline, as `evtr teach --source file:` does
+  // (a test checks they make the same map).
+  auto dev = app::make_file_devices(app::RecordingFiles{opt.events, opt.odom, {}}, {false, c.open_options()});
+  if (!dev) return report(dev.error());
+  app::Devices& recording = **dev;
+  auto binning = Binning::make(recording.sensor(), c.frames.binning);
   if (!binning) return report(binning.error());
 
   c.teach.delta_d_m = opt.delta_d_m;
   c.teach.delta_alpha_deg = opt.delta_alpha_deg;
-  const MapParameters p = c.map_parameters(src.geometry(), binning->frame());
+  const MapParameters p = c.map_parameters(recording.sensor(), binning->frame());
 
   MapWriterOptions wo;
   wo.overwrite = opt.force;
   wo.config_yaml = app::dump_config(c);
   auto writer = MapWriter::create(opt.out, p, wo);
   if (!writer) return report(writer.error());
-  auto recorder = TeachRecorder::make({p.delta_d_m, p.delta_alpha_rad},
-                                      [&](const MapNode& n, FrameView f) { return writer->append(n, f); });
-  if (!recorder) return report(recorder.error());
+  auto pipeline = app::TeachPipeline::make(p, *binning, {}, [&](app::TaughtNode&& n) { return writer->append(n.node, n.frame.view()); });
+  if (!pipeline) return report(pipeline.error());
 
-  std::uint64_t frames = 0, outside = 0;
   std::optional<Error> failure;
-  auto on_frame = [&](FrameView f, TimeUs t_us) {
-    ++frames;
-    const auto pose = app::pose_at(*odom, t_us);
-    if (!pose) {
-      ++outside;
-      return;
-    }
-    if (auto ok = recorder->add(f, *pose, t_us); !ok) failure = ok.error();
+  const auto sink = [&](std::span<const Event> ev, const app::OdometrySpan& odometry) {
+    if (failure) return;
+    if (auto ok = pipeline->push(ev, odometry); !ok) failure = ok.error();
   };
-
-  std::error_code ec;
-  const auto file_bytes = fs::file_size(opt.events, ec);
-  Progress progress("map build", ec ? 0 : file_bytes);
-  std::vector<Event> buffer(1 << 16);
-  auto run = [&](auto& framer) -> Result<void> {
-    while (!failure) {
-      auto n = src.read(buffer);
-      if (!n) return std::unexpected(n.error());
-      if (*n == 0) break;
-      std::span<const Event> rest(buffer.data(), *n);
-      while (!rest.empty() && !failure) {
-        rest = rest.subspan(framer.push(rest));
-        if (framer.frame_ready()) on_frame(framer.frame(), framer.frame_time_us());
-      }
-      progress.update(src.stats().bytes);
-    }
-    return {};
-  };
-  Result<void> ran = app::with_map_framer(p, *binning, run);
+  const TimeUs t0 = recording.now_us();
+  Progress progress("map build, seconds of the recording", 0);
+  for (TimeUs t = t0 + 1'000'000; !recording.ended() && !failure; t += 1'000'000) {
+    if (auto ok = recording.step_to(t, sink); !ok) return report(ok.error());
+    progress.update(static_cast<std::uint64_t>(to_seconds(recording.now_us() - t0)));
+  }
   progress.done();
-  if (!ran) return report(ran.error());
   if (failure) return report(*failure);
+  const std::uint64_t frames = pipeline->frames(), outside = pipeline->frames_without_pose();
   if (writer->nodes() == 0)
     return report({ErrorCode::invalid_argument,
                    fmt::format("{}: no frame within the odometry's time span ({} frames made, {} outside)", opt.events,

@@ -8,13 +8,12 @@
 #include <fmt/format.h>
 
 #include "evtr/app/sim_runs.hpp"
+#include "evtr/app/teach_pipeline.hpp"
 #include "evtr/frames/binning.hpp"
 #include "evtr/frames/png.hpp"
-#include "evtr/frames/window.hpp"
 #include "evtr/hw/sim/image_io.hpp"
 #include "evtr/hw/sim/operator.hpp"
 #include "evtr/hw/sim/recorder.hpp"
-#include "evtr/map/teach_recorder.hpp"
 #include "run_io.hpp"
 
 namespace evtr::app {
@@ -87,25 +86,15 @@ Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config,
   auto made = sim::Simulator::make(world, sc, route.start);
   if (!made) return std::unexpected(made.error());
   sim::Simulator& sim = **made;
-  auto count = CountWindowFramer::make(*binning, static_cast<std::size_t>(p.n_events),
-                                       static_cast<std::size_t>(p.stride_events));
-  if (!count) return std::unexpected(count.error());
-  auto timed = TimeWindowFramer::make(*binning, p.time_window_us, p.time_stride_us);
-  if (!timed) return std::unexpected(timed.error());
-
-  BinaryFrame time_frame{p.frame.width, p.frame.height,
-                         std::vector<std::uint8_t>(static_cast<std::size_t>(p.frame.width) * static_cast<std::size_t>(p.frame.height), 0)};
-  GrayFrame gray_frame;
-  bool have_gray = false;
-  std::optional<Error> failure;
-  auto recorder = TeachRecorder::make(options.teach, [&](const MapNode& node, FrameView frame) -> Result<void> {
-    if (auto ok = writer->append(node, frame); !ok) return ok;
-    const std::string name = fmt::format("{:06d}.png", node.id);
-    if (auto ok = write_frame_png(time_frame.view(), dir / "time" / name); !ok) return ok;
-    if (!have_gray) return fail(ErrorCode::state, "teach: no conventional frame before node " + std::to_string(node.id));
-    return sim::write_gray_png(dir / "gray" / name, gray_frame.width, gray_frame.height, gray_frame.data);
+  auto pipeline = TeachPipeline::make(p, *binning, {.time_frames = true}, [&](TaughtNode&& n) -> Result<void> {
+    if (auto ok = writer->append(n.node, n.frame.view()); !ok) return ok;
+    const std::string name = fmt::format("{:06d}.png", n.node.id);
+    if (auto ok = write_frame_png(n.time_frame->view(), dir / "time" / name); !ok) return ok;
+    if (!n.gray) return fail(ErrorCode::state, "teach: no conventional frame before node " + std::to_string(n.node.id));
+    return sim::write_gray_png(dir / "gray" / name, n.gray->width, n.gray->height, n.gray->data);
   });
-  if (!recorder) return std::unexpected(recorder.error());
+  if (!pipeline) return std::unexpected(pipeline.error());
+  std::optional<Error> failure;
 
   sim::ScriptedOperator op(route);
   const double nominal_s = route.length_m() / std::max(0.05, route.speed_mps);
@@ -132,46 +121,10 @@ Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config,
     sim.advance_to(t);
     const OdometrySample& cur = sim.odometry();
 
-    // Both windows see the events in time order; a node takes the newest time-window and
-    // conventional frames made up to its own time.
+    // A node takes the newest time-window and conventional frames made up to its own time.
     auto& events = sim.pending_events();
     sum.events += events.size();
-    auto& grays = sim.pending_gray();
-    std::span<const Event> rest(events);
-    std::size_t timed_at = 0;
-    while (!rest.empty() && !failure) {
-      const std::size_t used = count->push(rest);
-      const std::size_t upto = static_cast<std::size_t>(rest.data() - events.data()) + used;
-      rest = rest.subspan(used);
-      if (!count->frame_ready()) continue;
-      const TimeUs tf = count->frame_time_us();
-      std::span<const Event> tspan(events.data() + timed_at, upto - timed_at);
-      while (!tspan.empty()) {
-        tspan = tspan.subspan(timed->push(tspan));
-        if (timed->frame_ready()) std::copy_n(timed->frame().data, time_frame.data.size(), time_frame.data.begin());
-      }
-      timed_at = upto;
-      while (!grays.empty() && grays.front().t_us <= tf) {
-        gray_frame = std::move(grays.front());
-        have_gray = true;
-        grays.pop_front();
-      }
-      if (!have_gray && !grays.empty()) {  // the very first frames: take the first conventional frame
-        gray_frame = grays.front();
-        have_gray = true;
-      }
-      if (auto ok = recorder->add(count->frame(), detail::interpolate(prev, cur, tf), tf); !ok) failure = ok.error();
-    }
-    std::span<const Event> tail(events.data() + timed_at, events.size() - timed_at);
-    while (!tail.empty()) {
-      tail = tail.subspan(timed->push(tail));
-      if (timed->frame_ready()) std::copy_n(timed->frame().data, time_frame.data.size(), time_frame.data.begin());
-    }
-    while (!grays.empty()) {
-      gray_frame = std::move(grays.front());
-      have_gray = true;
-      grays.pop_front();
-    }
+    if (auto ok = pipeline->push(events, {prev, cur, true}, &sim.pending_gray()); !ok) failure = ok.error();
     events.clear();
     if (progress) {
       const double frac = std::min(1.0, sim.robot().distance_m() / std::max(1e-9, route.length_m()));
