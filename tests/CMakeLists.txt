@@ -12,6 +12,9 @@ target_compile_definitions(evtr_test_support INTERFACE
   EVTR_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_link_libraries(evtr_test_support INTERFACE GTest::gtest GTest::gtest_main GTest::gmock)
 
+# Per-test timeout in seconds; the sanitizer presets raise it (a test's fixture teaches a map,
+# several times slower under TSan).
+set(EVTR_TEST_TIMEOUT 600 CACHE STRING "Timeout of each test, seconds")
 file(GLOB EVTR_TEST_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir ${EVTR_TEST_DIRS})
   if(IS_DIRECTORY ${dir} AND NOT dir MATCHES "/support$")
@@ -35,7 +38,7 @@ foreach(dir ${EVTR_TEST_DIRS})
         add_dependencies(${target} evtr)
         target_compile_definitions(${target} PRIVATE EVTR_CLI="$<TARGET_FILE:evtr>" EVTR_CMAKE="${CMAKE_COMMAND}")
       endif()
-      gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+      gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${EVTR_TEST_TIMEOUT})
     endif()
   endif()
 endforeach()
