@@ -5,6 +5,7 @@
 #include <csignal>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <fmt/format.h>
@@ -13,6 +14,7 @@
 #include "progress.hpp"
 #include "sim_common.hpp"
 #include "evtr/app/live_repeat.hpp"
+#include "evtr/app/live_teach.hpp"
 #include "evtr/app/run_plots.hpp"
 
 namespace evtr::cli {
@@ -111,9 +113,93 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   return s.success ? 0 : 3;
 }
 
+struct LiveTeachCli {
+  std::string source, base, out, drive = "script";
+  std::uint64_t seed = 1;
+  double speed = 0.0;
+  double max_seconds = 0.0;
+  bool force = false;
+  bool realtime = false;
+};
+
+int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
+  auto config = effective_config(global);
+  if (!config) return report(config.error());
+  auto spec = app::parse_devices(o.source, o.base);
+  if (!spec) return report(spec.error());
+  if (o.drive != "script" && o.drive != "teleop")
+    return report({ErrorCode::invalid_argument, "--drive " + o.drive + ": expected script or teleop"});
+  app::LiveTeachOptions opt;
+  opt.teleop = o.drive == "teleop";
+  opt.max_duration_s = o.max_seconds;
+  opt.overwrite = o.force;
+  opt.interrupt = &g_interrupted;
+  std::unique_ptr<app::Devices> devices;
+  std::optional<app::SimTeachContext> sim;
+  if (spec->kind == app::DeviceSpec::Kind::sim) {
+    if (o.realtime) return report({ErrorCode::invalid_argument, "--realtime: only for --source file: (the simulator always runs in real time)"});
+    auto world = load_named_world(spec->world);
+    if (!world) return report(world.error());
+    const sim::Route* route = spec->route.empty() ? (world->routes.empty() ? nullptr : &world->routes.front()) : world->find_route(spec->route);
+    if (route == nullptr)
+      return report({ErrorCode::not_found, spec->route.empty() ? world->name + ": the world has no routes"
+                                                               : world->name + ": no route named '" + spec->route + "'"});
+    sim::SimConfig sc;
+    sc.seed = o.seed;
+    sc.events = true;
+    sc.gray = false;  // the live teach stores event frames (and time/); `evtr sim teach` also stores the conventional camera's
+    sim = app::SimTeachContext{*world, app::with_speed(*route, o.speed), sc};
+    auto dev = app::SimDevices::make(sim->world, sc, sim->route.start);
+    if (!dev) return report(dev.error());
+    devices = std::move(*dev);
+  } else {
+    if (o.drive == "teleop") return report({ErrorCode::invalid_argument, "--drive teleop: a recording is not driven"});
+    auto files = app::find_recording(spec->dir);
+    if (!files) return report(files.error());
+    const auto abs = [](const fs::path& p) { return p.empty() ? std::string() : fs::absolute(p).lexically_normal().string(); };
+    opt.files = {abs(files->events), abs(files->odometry), abs(files->groundtruth)};
+    auto dev = app::make_file_devices(*files, {o.realtime, config->open_options()});
+    if (!dev) return report(dev.error());
+    devices = std::move(*dev);
+  }
+  app::SteadyClock clock;
+  auto teach = app::LiveTeach::make(std::move(devices), std::move(sim), *config, opt, clock, o.out);
+  if (!teach) return report(teach.error());
+  std::signal(SIGINT, on_sigint);
+  Progress progress(fmt::format("teach {}", o.source), 1000);
+  auto run = (*teach)->run([&](double f) { progress.update(static_cast<std::uint64_t>(f * 1000.0)); });
+  progress.done();
+  std::signal(SIGINT, SIG_DFL);
+  if (!run) return report(run.error());
+  fmt::print("{}: {} nodes ({} turning) over {:.1f} m, {}; {:.1f} s in {:.1f} s wall, {:.1f} M events, {} frames; node queue: "
+             "{} pushed, none dropped (must-keep), the source waited {:.3f} s for the writer\n",
+             o.out, run->nodes, run->turning_nodes, run->length_m, run->ended_by, run->duration_s, run->wall_s,
+             static_cast<double>(run->events) / 1e6, run->frames, run->node_queue.pushed, run->source_blocked_s);
+  return run->fault ? 3 : 0;
+}
+
 }  // namespace
 
 void register_live(CLI::App& app, Registry& registry) {
+  {
+    auto o = std::make_shared<LiveTeachCli>();
+    auto* cmd = app.add_subcommand("teach", "Teach a map with the live runtime (threads, real time), headless");
+    cmd->add_option("--source", o->source, "Camera: sim:WORLD[:ROUTE] (the simulator in real time) or file:DIR (a recording)")
+        ->required();
+    cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:) or file (with --source file:)");
+    cmd->add_option("--out", o->out, "Map directory to create")->required();
+    cmd->add_option("--drive", o->drive, "script (the world's scripted operator) or teleop (teleop commands from a front-end)")
+        ->capture_default_str();
+    cmd->add_option("--seed", o->seed, "Simulator seed")->capture_default_str();
+    cmd->add_option("--speed", o->speed, "Drive speed, m/s (default: the route's)")->check(CLI::Range(0.05, 2.5));
+    cmd->add_option("--max-seconds", o->max_seconds, "End the teach after this long (0: the scripted drive's budget, else none)")
+        ->capture_default_str();
+    cmd->add_flag("--realtime", o->realtime, "With --source file: replay at the recording's pace (default: as fast as it goes)");
+    cmd->add_flag("--force", o->force, "Replace an existing map directory");
+    cmd->footer("Ctrl-C ends the teach like teach_stop: the map is kept, complete. Exit codes: 0 taught, 3 a device fault "
+                "ended it (the map is kept up to then), 1 error. docs/runtime.md");
+    cmd->callback([o, &registry] { registry.action = [o, &registry] { return run_live_teach(*o, registry.global); }; });
+  }
   auto o = std::make_shared<LiveRepeatCli>();
   auto* cmd = app.add_subcommand("repeat", "Repeat a map with the live runtime (threads, real time), headless: result.json, CSVs, plots");
   cmd->add_option("--map", o->map, "Map directory (from `evtr sim teach`)")->required();

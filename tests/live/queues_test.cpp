@@ -109,6 +109,7 @@ TEST(Commands, AllowedFollowTheMission) {
   EXPECT_EQ(allowed_commands(S::lost), (std::vector<std::string>{"resume", "abort", "estop", "teleop", "set_param"}));
   EXPECT_EQ(allowed_commands(S::localising), (std::vector<std::string>{"abort", "estop", "set_param"}));
   EXPECT_EQ(allowed_commands(S::fault), (std::vector<std::string>{"estop", "reset", "set_param"}));
+  EXPECT_EQ(allowed_commands(S::teaching), (std::vector<std::string>{"abort", "estop", "teleop", "set_param", "teach_stop"}));
   EXPECT_FALSE(command_allowed(TeleopCommand{0.5, 0.0}, S::repeating));  // the pipeline drives
   EXPECT_TRUE(command_allowed(EStopCommand{}, S::estop));
   EXPECT_EQ(command_name(TeleopCommand{}), "teleop");

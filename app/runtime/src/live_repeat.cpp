@@ -26,6 +26,7 @@
 #include "evtr/control/velocity_limits.hpp"
 #include "evtr/frames/binning.hpp"
 #include "evtr/metrics/summary.hpp"
+#include "lockstep.hpp"
 #include "run_io.hpp"
 
 namespace evtr::app {
@@ -134,12 +135,7 @@ struct LiveRepeat::Impl {
   LatencyHistogram frame_to_correction;   // clock: a frame's last event -> its correction applied (under pipe_mutex)
   LatencyHistogram correction_to_command; // devices' time: a correction -> the control tick that used it (control loop)
   std::atomic<TimeUs> last_correction_us{-1};
-  // The source thread steps the world at most to control_until_us: the end of the control period
-  // whose command the base has. So every period runs with its own command, and a control loop
-  // that falls behind slows the simulated clock rather than leaving a command in force too long.
-  std::atomic<TimeUs> control_until_us{0};
-  std::mutex sync_mutex;  // with sync_cv: wakes the source and the control loop for each other
-  std::condition_variable sync_cv;
+  detail::Lockstep lockstep{*dev, clock};  // the devices' time between the source and the control loop
 
   // Control loop only.
   VelocityCommand sent{};
@@ -147,7 +143,7 @@ struct LiveRepeat::Impl {
   VelocityCommand teleop{};
   Rate event_rate, frame_rate, correction_rate;
   std::uint64_t seq = 0;
-  TimeUs clock0_us = 0, sim0_us = 0;
+  TimeUs sim0_us = 0;  // the devices' time at the start
   double wall_s = 0.0;  // of run(), once it returned
 };
 
@@ -271,30 +267,10 @@ void LiveRepeat::Impl::source_loop() {
       frames_made.fetch_add(1, std::memory_order_relaxed);
     }
   };
-  constexpr TimeUs kChunkUs = 5'000;
-  const bool paced = dev->paced();
-  while (!cancel.load(std::memory_order_relaxed) && !dev->ended()) {
-    const TimeUs limit = control_until_us.load(std::memory_order_acquire);
-    const TimeUs real = sim0_us + (clock.now_us() - clock0_us);
-    const TimeUs now = dev->now_us();
-    const TimeUs target = paced ? std::min(real, limit) : limit;
-    if (now < target) {
-      auto ok = dev->step_to(std::min(target, now + kChunkUs), sink);
-      if (!ok) {
-        std::lock_guard lock(pipe_mutex);
-        failure = ok.error();
-      }
-      sync_cv.notify_all();
-      continue;
-    }
-    if (!paced || limit <= real) {  // waiting for the control loop's next command
-      std::unique_lock lock(sync_mutex);
-      sync_cv.wait_for(lock, std::chrono::milliseconds(10),
-                       [&] { return control_until_us.load() != limit || cancel.load(); });
-    } else {  // ahead of real time
-      clock.wait_until(clock0_us + (std::min(limit, now + kChunkUs) - sim0_us), cancel);
-    }
-  }
+  lockstep.source_loop(sink, cancel, [&](Error e) {
+    std::lock_guard lock(pipe_mutex);
+    failure = std::move(e);
+  });
 }
 
 void LiveRepeat::Impl::matcher_loop() {
@@ -413,8 +389,7 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   s->correction_rate_hz = correction_rate.update(static_cast<std::uint64_t>(corrections), t_us);
   s->match_latency_p50_us = latencies.percentile(50.0);
   s->match_latency_p99_us = latencies.percentile(99.0);
-  const TimeUs wall = clock.now_us() - clock0_us;
-  s->realtime_factor = wall > 0 ? static_cast<double>(t_us - sim0_us) / static_cast<double>(wall) : 1.0;
+  s->realtime_factor = lockstep.realtime_factor(t_us);
   s->queues = {frames.stats(), commands.stats()};
   s->camera = framer ? dev->camera_status() : "none (odometry only)";
   s->base = dev->base_status();
@@ -427,8 +402,8 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   Impl& m = *impl_;
   const auto wall0 = std::chrono::steady_clock::now();
   const TimeUs period_us = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / m.options.control_rate_hz)));
-  m.clock0_us = m.clock.now_us();
-  m.sim0_us = m.dev->now_us();
+  m.lockstep.start();
+  m.sim0_us = m.lockstep.dev0_us();
   {
     auto o = m.dev->base().odometry();
     if (!o) return std::unexpected(o.error());
@@ -449,16 +424,12 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   const bool matches = m.options.run.method != RepeatMethod::odom;
   double next_report = 0.0;
   const double dt_s = to_seconds(period_us);
-  m.control_until_us.store(m.sim0_us);
   m.last_camera_us.store(m.sim0_us);
   OdometrySample last_odom{};
   if (auto o = m.dev->base().odometry()) last_odom = *o;
   for (TimeUs t = m.sim0_us;; t += period_us) {
-    {  // the control loop runs on the simulated clock: tick when the world has reached t
-      std::unique_lock lock(m.sync_mutex);
-      while (m.dev->now_us() < t && !m.dev->ended()) m.sync_cv.wait_for(lock, std::chrono::milliseconds(10));
-    }
-    const bool out_of_data = m.dev->now_us() < t;  // a recording ended before this tick
+    // The control loop runs on the devices' clock: it ticks when they have reached t.
+    const bool out_of_data = !m.lockstep.wait_for_tick(t);  // a recording ended before this tick
     auto read = m.dev->base().odometry();
     if (read) last_odom = *read;
     const OdometrySample* odom = &last_odom;
@@ -537,8 +508,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
     // above report; the base's own watchdog stops the robot then.
     (void)(ended ? m.dev->base().stop() : m.dev->base().command(cmd));
     m.sent = cmd;
-    m.control_until_us.store(t + period_us, std::memory_order_release);
-    m.sync_cv.notify_all();
+    m.lockstep.release(t + period_us);
     {
       std::lock_guard lock(m.pipe_mutex);
       auto snap = m.make_snapshot(t, *odom, truth);

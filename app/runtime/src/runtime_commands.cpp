@@ -11,6 +11,7 @@ std::string_view command_name(const RuntimeCommand& c) noexcept {
     std::string_view operator()(const ResetCommand&) const { return "reset"; }
     std::string_view operator()(const TeleopCommand&) const { return "teleop"; }
     std::string_view operator()(const SetParamCommand&) const { return "set_param"; }
+    std::string_view operator()(const TeachStopCommand&) const { return "teach_stop"; }
   };
   return std::visit(Name{}, c);
 }
@@ -22,16 +23,18 @@ bool command_allowed(const RuntimeCommand& c, MissionState s) {
   if (std::holds_alternative<ResumeCommand>(c)) return mission_transition(s, MissionEvent::resume, to);
   if (std::holds_alternative<AbortCommand>(c)) return mission_transition(s, MissionEvent::abort, to);
   if (std::holds_alternative<ResetCommand>(c)) return mission_transition(s, MissionEvent::reset, to);
+  if (std::holds_alternative<TeachStopCommand>(c)) return mission_transition(s, MissionEvent::stop_teach, to);
   if (std::holds_alternative<SetParamCommand>(c)) return true;  // whether the setting may change is the setting's question
-  // Teleop drives only while nothing else does.
-  return s == MissionState::idle || s == MissionState::paused || s == MissionState::lost || s == MissionState::finished;
+  // Teleop drives only while nothing else does (a teach driven by hand is the operator's).
+  return s == MissionState::idle || s == MissionState::teaching || s == MissionState::paused || s == MissionState::lost ||
+         s == MissionState::finished;
 }
 
 std::vector<std::string> allowed_commands(MissionState s) {
   std::vector<std::string> out;
   for (const RuntimeCommand& c : {RuntimeCommand{PauseCommand{}}, RuntimeCommand{ResumeCommand{}}, RuntimeCommand{AbortCommand{}},
                                   RuntimeCommand{EStopCommand{}}, RuntimeCommand{ResetCommand{}}, RuntimeCommand{TeleopCommand{}},
-                                  RuntimeCommand{SetParamCommand{}}})
+                                  RuntimeCommand{SetParamCommand{}}, RuntimeCommand{TeachStopCommand{}}})
     if (command_allowed(c, s)) out.emplace_back(command_name(c));
   return out;
 }

@@ -22,7 +22,21 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The route as the teach drives it: every step at `speed` when one is asked for.
+std::string pose_line(TimeUs t_us, const Pose2& p) {
+  return fmt::format("{},{:.6f},{:.6f},{:.6f}\n", t_us, p.x_m, p.y_m, p.yaw_rad);
+}
+
+}  // namespace
+
+std::string teach_sim_yaml(const sim::World& world, const sim::Route& route, const sim::SimConfig& config, bool speed_overridden,
+                           double control_rate_hz) {
+  return fmt::format("# evtr sim teach: the world, route and seed this map was taught with.\n"
+                     "world: {}\nroute: {}\nteach_seed: {}\nteach_speed_mps: {}\nspeed_overridden: {}\n"
+                     "control_rate_hz: {}\n",
+                     world.name, route.name, config.seed, route.speed_mps, speed_overridden, control_rate_hz) +
+         sim::sim_config_yaml(config, world, route);
+}
+
 sim::Route with_speed(sim::Route route, double speed_mps) {
   if (speed_mps > 0.0) {
     route.speed_mps = speed_mps;
@@ -30,12 +44,6 @@ sim::Route with_speed(sim::Route route, double speed_mps) {
   }
   return route;
 }
-
-std::string pose_line(TimeUs t_us, const Pose2& p) {
-  return fmt::format("{},{:.6f},{:.6f},{:.6f}\n", t_us, p.x_m, p.y_m, p.yaw_rad);
-}
-
-}  // namespace
 
 Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config, const SimTeachOptions& options,
                                   const fs::path& dir, const RunProgress& progress) {
@@ -73,13 +81,7 @@ Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config,
     fs::create_directories(dir / sub, ec);
     if (ec) return fail(ErrorCode::io, (dir / sub).string() + ": cannot create directory: " + ec.message());
   }
-  const double teach_speed = route.speed_mps;
-  const std::string sim_yaml =
-      fmt::format("# evtr sim teach: the world, route and seed this map was taught with.\n"
-                  "world: {}\nroute: {}\nteach_seed: {}\nteach_speed_mps: {}\nspeed_overridden: {}\n"
-                  "control_rate_hz: {}\n",
-                  world.name, route.name, options.seed, teach_speed, options.speed_mps > 0.0, options.control_rate_hz) +
-      sim::sim_config_yaml(sc, world, route);
+  const std::string sim_yaml = teach_sim_yaml(world, route, sc, options.speed_mps > 0.0, options.control_rate_hz);
   if (auto ok = detail::write_text_atomic(dir / "world.yaml", world.source); !ok) return std::unexpected(ok.error());
   if (auto ok = detail::write_text_atomic(dir / "sim.yaml", sim_yaml); !ok) return std::unexpected(ok.error());
 

@@ -178,6 +178,11 @@ class MustKeepQueue {
     std::lock_guard lock(mutex_);
     return {name_, "must-keep", items_.size(), capacity_, pushed_, 0};
   }
+  /// True once close() was called and every item was popped (the consumer may stop).
+  bool drained() const {
+    std::lock_guard lock(mutex_);
+    return closed_ && items_.empty();
+  }
 
  private:
   std::string name_;

@@ -22,6 +22,8 @@ struct AbortCommand {};
 struct EStopCommand {};
 /// Clear an e-stop or a finished mission.
 struct ResetCommand {};
+/// End a teach: the map is finished, complete, with every node recorded.
+struct TeachStopCommand {};
 /// Drive by hand (when no repeat drives): expires after the teleop timeout unless repeated.
 struct TeleopCommand {
   double v_mps = 0.0;    ///< forward speed
@@ -37,12 +39,13 @@ struct SetParamCommand {
 
 /// One command.
 using RuntimeCommand =
-    std::variant<PauseCommand, ResumeCommand, AbortCommand, EStopCommand, ResetCommand, TeleopCommand, SetParamCommand>;
+    std::variant<PauseCommand, ResumeCommand, AbortCommand, EStopCommand, ResetCommand, TeleopCommand, SetParamCommand,
+                 TeachStopCommand>;
 
-/// "pause", "resume", "abort", "estop", "reset", "teleop".
+/// "pause", "resume", "abort", "estop", "reset", "teleop", "set_param", "teach_stop".
 std::string_view command_name(const RuntimeCommand& command) noexcept;
 
-/// The commands a repeat runtime accepts in `state`, by name (front-ends grey out the others).
+/// The commands the runtime accepts in `state`, by name (front-ends grey out the others).
 std::vector<std::string> allowed_commands(MissionState state);
 
 /// True when `command` is allowed in `state`.

@@ -57,6 +57,14 @@ struct SimTeachSummary {
 Result<SimTeachSummary> sim_teach(const sim::World& world, const Config& config, const SimTeachOptions& options,
                                   const std::filesystem::path& dir, const RunProgress& progress = {});
 
+/// sim.yaml of a map taught in the simulator: world, route, seed, speed and the simulator's
+/// configuration (load_sim_map reads it back).
+std::string teach_sim_yaml(const sim::World& world, const sim::Route& route, const sim::SimConfig& config, bool speed_overridden,
+                           double control_rate_hz);
+
+/// The route as a teach drives it: every step at `speed_mps` when it is > 0.
+sim::Route with_speed(sim::Route route, double speed_mps);
+
 /// How the matcher's compute time enters virtual time.
 struct LatencyModel {
   bool measured = true;        ///< true: each match takes as long in virtual time as it took to compute

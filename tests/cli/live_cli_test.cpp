@@ -1,0 +1,94 @@
+// The live runtime headless, as an operator runs it: `evtr teach` then `evtr repeat` on the
+// simulator in real time (the acceptance of docs/runtime.md), `evtr teach` from a recording
+// against `evtr map build` of the same files, and the device grammar's errors.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "run_cli.hpp"
+
+namespace evtr::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Every file of two directories byte-identical, the same names.
+void expect_same_tree(const fs::path& a, const fs::path& b) {
+  std::size_t files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(a)) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), a);
+    ASSERT_TRUE(fs::exists(b / rel)) << rel;
+    EXPECT_EQ(slurp(e.path()), slurp(b / rel)) << rel;
+    ++files;
+  }
+  std::size_t other = 0;
+  for (const auto& e : fs::recursive_directory_iterator(b)) other += e.is_regular_file() ? 1u : 0u;
+  EXPECT_EQ(files, other);
+  EXPECT_GT(files, 10u);
+}
+
+TEST(LiveCli, TeachThenRepeatInRealTime) {
+  TempDir dir;
+  const auto teach = run_cli("teach --source sim:smoke --out '" + (dir / "map").string() + "'");
+  ASSERT_EQ(teach.exit_code, 0) << teach.err;
+  EXPECT_NE(teach.out.find("the route is driven"), std::string::npos) << teach.out;
+  EXPECT_NE(teach.out.find("none dropped (must-keep)"), std::string::npos) << teach.out;
+
+  const auto repeat = run_cli("repeat --map '" + (dir / "map").string() + "' --source sim:smoke --seed 2 --no-plots --out '" +
+                              (dir / "run").string() + "'");
+  ASSERT_EQ(repeat.exit_code, 0) << repeat.out << repeat.err;
+  const auto r = nlohmann::json::parse(slurp(dir / "run" / "result.json"));
+  EXPECT_TRUE(r["success"].get<bool>());
+  EXPECT_LE(r["xte_mean_m"].get<double>(), 0.05);
+  EXPECT_GT(r["correction_rate_hz"].get<double>(), 300.0);
+  std::printf("live teach + repeat: XTE mean %.2f cm, %.0f corrections/s\n", 100.0 * r["xte_mean_m"].get<double>(),
+              r["correction_rate_hz"].get<double>());
+
+  const auto odom = run_cli("repeat --map '" + (dir / "map").string() + "' --source sim:smoke --seed 2 --method odom --no-plots --out '" +
+                            (dir / "odom").string() + "'");
+  EXPECT_EQ(odom.exit_code, 3) << odom.out << odom.err;
+  const auto o = nlohmann::json::parse(slurp(dir / "odom" / "result.json"));
+  EXPECT_FALSE(o["success"].get<bool>());
+}
+
+TEST(LiveCli, TeachFromARecordingIsMapBuild) {
+  TempDir dir;
+  const fs::path rec = dir / "rec";
+  const auto recorded = run_cli("sim record --world smoke --seed 2 --max-seconds 3 --no-frames --out '" + rec.string() + "'");
+  // Three seconds of the route: sim record keeps the dataset and says the route was not finished.
+  ASSERT_TRUE(fs::exists(rec / "events.raw") && fs::exists(rec / "odometry.csv")) << recorded.err;
+  const auto teach = run_cli("teach --source file:'" + rec.string() + "' --out '" + (dir / "taught").string() + "'");
+  ASSERT_EQ(teach.exit_code, 0) << teach.err;
+  EXPECT_NE(teach.out.find("the recording ended"), std::string::npos) << teach.out;
+  const auto built = run_cli("map build --events '" + (rec / "events.raw").string() + "' --odom '" + (rec / "odometry.csv").string() +
+                             "' --groundtruth '" + (rec / "groundtruth.csv").string() + "' --out '" + (dir / "built").string() + "'");
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  expect_same_tree(dir / "taught", dir / "built");
+}
+
+TEST(LiveCli, DeviceErrorsNameTheProblem) {
+  TempDir dir;
+  const auto evk4 = run_cli("teach --source evk4 --out '" + (dir / "m").string() + "'");
+  EXPECT_EQ(evk4.exit_code, 1);
+  EXPECT_NE(evk4.err.find("not available yet"), std::string::npos) << evk4.err;
+  const auto missing = run_cli("teach --source file:'" + (dir / "none").string() + "' --out '" + (dir / "m").string() + "'");
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("no such recording directory"), std::string::npos) << missing.err;
+  const auto drive = run_cli("teach --source sim:smoke --drive fly --out '" + (dir / "m").string() + "'");
+  EXPECT_EQ(drive.exit_code, 1);
+  EXPECT_NE(drive.err.find("--drive fly"), std::string::npos) << drive.err;
+  const auto base = run_cli("teach --source sim:smoke --base file --out '" + (dir / "m").string() + "'");
+  EXPECT_EQ(base.exit_code, 1);
+  EXPECT_NE(base.err.find("--base file"), std::string::npos) << base.err;
+  const auto realtime = run_cli("teach --source sim:smoke --realtime --out '" + (dir / "m").string() + "'");
+  EXPECT_EQ(realtime.exit_code, 1);
+  EXPECT_NE(realtime.err.find("--realtime"), std::string::npos) << realtime.err;
+  EXPECT_FALSE(fs::exists(dir / "m" / "map.yaml"));
+}
+
+}  // namespace
+}  // namespace evtr::test
