@@ -27,6 +27,7 @@ struct BenchLiveOptions {
   std::string source, map, method = "event";
   int repeats = 3;
   bool json = false;
+  bool realtime = false;
 };
 
 // Decodes and frames the recording's events on this thread alone: the rate the source thread
@@ -93,7 +94,7 @@ int run_bench_live(const BenchLiveOptions& o, const GlobalOptions& global) {
     auto base = decode_and_frame_mev_s(*files, *map, *config);
     if (!base) return report(base.error());
     p.baseline_mev_s = *base;
-    auto dev = app::make_file_devices(spec->dir, {false, config->open_options()});
+    auto dev = app::make_file_devices(spec->dir, {o.realtime, config->open_options()});
     if (!dev) return report(dev.error());
     app::SteadyClock clock;
     auto live = app::LiveRepeat::make(*map, *config, opt, clock, std::move(*dev));
@@ -134,6 +135,7 @@ int run_bench_live(const BenchLiveOptions& o, const GlobalOptions& global) {
                       }())},
                      {"ratio_to_baseline", median_of(ratios)},
                      {"realtime_factor", s.devices_s / s.wall_s},
+                     {"paced", o.realtime},
                      {"frames", s.frames},
                      {"corrections", s.corrections},
                      {"frame_to_correction_us_p50", s.frame_to_correction_p50_us},
@@ -158,8 +160,9 @@ int run_bench_live(const BenchLiveOptions& o, const GlobalOptions& global) {
              "p50 {:.0f} us, p99 {:.0f} us)\n",
              s.frame_to_correction_p50_us, s.frame_to_correction_p99_us, s.frame_to_correction_max_us, s.corrections,
              sum.match_latency_us_p50, sum.match_latency_us_p99);
-  fmt::print("correction -> command  p50 {:.0f} us, p99 {:.0f} us of recording time (the control period: {:.0f} ms)\n",
-             s.correction_to_command_p50_us, s.correction_to_command_p99_us, 1e3 / opt.control_rate_hz);
+  fmt::print("correction -> command  p50 {:.0f} us, p99 {:.0f} us of recording time: the newest correction's age when a control tick used it (the period: {:.0f} ms){}\n",
+             s.correction_to_command_p50_us, s.correction_to_command_p99_us, 1e3 / opt.control_rate_hz,
+             o.realtime ? "" : "; as fast as it goes the source runs ahead to the next tick, so see --realtime");
   for (const auto& q : {s.frame_slot, s.command_ring})
     fmt::print("queue {:<16} {:<13} {} pushed, {} {}\n", q.name, q.policy, q.pushed, q.dropped,
                q.policy == "newest-wins" ? "replaced (the matcher was busy)" : "dropped");
@@ -179,6 +182,7 @@ void register_bench_live(CLI::App& bench, Registry& registry) {
   cmd->add_option("--method", o->method, "event or event-time")->capture_default_str();
   cmd->add_option("--repeats", o->repeats, "Passes (the median is reported)")->check(CLI::Range(1, 50))->capture_default_str();
   cmd->add_flag("--json", o->json, "Print one JSON object");
+  cmd->add_flag("--realtime", o->realtime, "Replay at the recording's pace (for the correction-to-command figure)");
   cmd->footer("docs/performance.md");
   cmd->callback([o, &registry] { registry.action = [o, &registry] { return run_bench_live(*o, registry.global); }; });
 }
