@@ -96,6 +96,18 @@ TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
   ASSERT_TRUE(snap->match);
   const MatchSnapshot& mt = *snap->match;
   ASSERT_EQ(mt.curves.candidates, static_cast<int>(mt.nodes.size()));
+  // ... and its along-path weight: max(0, value - rho_bar), the value chosen by threshold_on.
+  ASSERT_EQ(mt.weights.size(), mt.nodes.size());
+  const LocaliserConfig lc = Config{}.localiser_config(map_->map.parameters.delta_d_m, false);
+  double best_score = 0.0;
+  for (const auto& c : mt.matches) best_score = std::max(best_score, c.score);
+  for (std::size_t j = 0; j < mt.weights.size(); ++j) {
+    const CandidateMatch& c = mt.matches[j];
+    const double v = lc.threshold_on == AlongPathThreshold::score ? c.score
+                     : lc.threshold_on == AlongPathThreshold::raw ? c.rho
+                                                                  : c.score / (best_score > 0.0 ? best_score : 1.0);
+    EXPECT_DOUBLE_EQ(mt.weights[j], std::max(0.0, v - lc.rho_bar)) << "candidate " << j;
+  }
   for (int j = 0; j < mt.curves.candidates; ++j) {
     const auto c = mt.curves.curve(j);
     const int at = mt.matches[static_cast<std::size_t>(j)].offset_px + mt.curves.half;

@@ -323,7 +323,7 @@ void LiveRepeat::Impl::matcher_loop() {
     // The curves belong to the nodes matched; a window that moved on meanwhile has none.
     const bool same_window = a.window == window;
     latest = MatchSnapshot{pkt.t_us, t_c, took_us, a.window, {a.matches.begin(), a.matches.end()},
-                           same_window ? curves : CorrelationCurves{}, a.correction};
+                           same_window ? curves : CorrelationCurves{}, a.correction, pipe.localiser().along_path_weights()};
     if (!a.correction.applied) continue;
     ++corrections;
     frame_to_correction.add(static_cast<double>(clock.now_us() - pkt.made_clock_us));

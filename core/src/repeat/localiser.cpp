@@ -57,6 +57,13 @@ Localiser::Localiser(std::vector<MapNode> nodes, const LocaliserConfig& config)
   closing_m_ = nodes_.size() > 1 ? (nodes_.front().T_odom_base.t() - nodes_.back().T_odom_base.t()).norm() : 0.0;
 }
 
+std::vector<double> Localiser::along_path_weights() const {
+  std::vector<double> w;
+  w.reserve(weights_.size());
+  for (double v : weights_) w.push_back(std::max(0.0, v - config_.rho_bar));
+  return w;
+}
+
 Result<void> Localiser::set_config(const LocaliserConfig& c) {
   if (auto ok = validate(c); !ok) return fail(ok.error().code, "localiser: " + ok.error().message);
   if (c.goal_spacing_m != config_.goal_spacing_m || c.circular != config_.circular)

@@ -116,6 +116,10 @@ class Localiser {
   std::span<const MapNode> nodes() const noexcept { return nodes_; }
   /// The parameters.
   const LocaliserConfig& config() const noexcept { return config_; }
+  /// The along-path weights of the last update (Eq. 8), one per window node then matched:
+  /// max(0, value_j - rho_bar), the value being the score, rho or relative score as
+  /// `threshold_on` says. Empty before the first update.
+  std::vector<double> along_path_weights() const;
   /// Changes the parameters while running (an operator's set_param): the goal and the chain are
   /// kept, the search window follows the new half width. Errors (nothing changed) for a config
   /// validate() refuses, or one that changes goal_spacing_m or circular (properties of the map).

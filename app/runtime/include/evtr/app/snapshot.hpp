@@ -28,6 +28,7 @@ struct MatchSnapshot {
   std::vector<CandidateMatch> matches; ///< one per node: offset, rho, score, angle
   CorrelationCurves curves;            ///< one correlation curve per node, P_j(d) for d = -half .. +half (compressed columns)
   Correction correction;               ///< what the localiser did (u, dtheta, drho, ...)
+  std::vector<double> weights;         ///< one per node: its along-path weight (Eq. 8), max(0, value - rho_bar)
 };
 
 /// One line of the warnings ring.
