@@ -58,25 +58,6 @@ class LatencyWindow {
   std::deque<double> v_;
 };
 
-// A rate over the last second of a counter that only grows.
-class Rate {
- public:
-  double update(std::uint64_t count, TimeUs t_us) {
-    if (t0_ < 0) t0_ = t_us, n0_ = count;
-    if (t_us - t0_ >= 1'000'000) {
-      rate_ = static_cast<double>(count - n0_) / to_seconds(t_us - t0_);
-      t0_ = t_us;
-      n0_ = count;
-    }
-    return rate_;
-  }
-
- private:
-  TimeUs t0_ = -1;
-  std::uint64_t n0_ = 0;
-  double rate_ = 0.0;
-};
-
 }  // namespace
 
 Result<void> check(const LiveRepeatOptions& o) {
@@ -141,7 +122,7 @@ struct LiveRepeat::Impl {
   VelocityCommand sent{};
   TimeUs teleop_at_us = -1;
   VelocityCommand teleop{};
-  Rate event_rate, frame_rate, correction_rate;
+  detail::Rate event_rate, frame_rate, correction_rate;
   std::uint64_t seq = 0;
   TimeUs sim0_us = 0;  // the devices' time at the start
   double wall_s = 0.0;  // of run(), once it returned

@@ -1,5 +1,6 @@
 #pragma once
-// How the live drivers' source thread and control loop share the devices' time (docs/runtime.md).
+// What the live drivers share (docs/runtime.md): the snapshot's rates, and how the source thread
+// and the control loop share the devices' time.
 // The source thread steps the devices at most to the end of the control period whose command the
 // base has (so every period runs with its own command, and a control loop that falls behind slows
 // the devices' clock instead of leaving a command in force too long), and, when the devices are
@@ -7,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <condition_variable>
 #include <functional>
 #include <mutex>
@@ -15,6 +17,26 @@
 #include "evtr/app/devices.hpp"
 
 namespace evtr::app::detail {
+
+// The snapshot's rates: a rate over the last second of a counter that only grows.
+class Rate {
+ public:
+  double update(std::uint64_t count, TimeUs t_us) {
+    if (t0_ < 0) t0_ = t_us, n0_ = count;
+    if (t_us - t0_ >= 1'000'000) {
+      rate_ = static_cast<double>(count - n0_) / to_seconds(t_us - t0_);
+      t0_ = t_us;
+      n0_ = count;
+    }
+    return rate_;
+  }
+
+ private:
+  TimeUs t0_ = -1;
+  std::uint64_t n0_ = 0;
+  double rate_ = 0.0;
+};
+
 
 class Lockstep {
  public:
