@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <vector>
 
 #include "evtr/repeat/localiser.hpp"
@@ -465,6 +466,57 @@ TEST(Localiser, CircularRoutesWrap) {
   l.advance(l.goal().T_odom_goal);
   EXPECT_EQ(l.goal().index, 1u);
   EXPECT_EQ(l.state(), LocaliserState::repeating);
+}
+
+TEST(Localiser, ClosingStepAndEndOfACircularRoute) {
+  // A 12-node circle whose taught odometry drifted: the last node sits 0.5 m off where the loop
+  // closes. set_closure() gives the true step, set_end() ends the last lap.
+  std::vector<MapNode> nodes;
+  for (std::uint32_t i = 0; i < 12; ++i) {
+    const double a = 2.0 * std::numbers::pi * i / 12.0;
+    nodes.push_back({i, i * 100'000, {std::cos(a), std::sin(a), wrap_angle(a + std::numbers::pi / 2)}, NodeKind::normal});
+  }
+  const Pose2 true_step = nodes[11].T_odom_base.inverse() * nodes[0].T_odom_base;
+  nodes[11].T_odom_base.x_m += 0.5;
+  LocaliserConfig cfg = test_config();
+  Localiser open = make(nodes, cfg);
+  EXPECT_FALSE(open.set_closure(true_step));
+  EXPECT_FALSE(open.set_end(11));
+  cfg.circular = true;
+  Localiser l = make(nodes, cfg);
+  ASSERT_TRUE(l.set_closure(true_step));
+  EXPECT_FALSE(l.set_end(12));
+  const Pose2 start{5.0, -1.0, 0.3};
+  start_at(l, 10, start);
+  ASSERT_EQ(l.goal().index, 11u);
+  EXPECT_FALSE(l.goal().stop);
+  const Pose2 at11 = l.goal().T_odom_goal;
+  l.advance(at11);  // reached: node 0 follows by the closing step, not by the drifted odometry
+  ASSERT_EQ(l.goal().index, 0u);
+  const Pose2 want = at11 * true_step;
+  EXPECT_NEAR(l.goal().T_odom_goal.x_m, want.x_m, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.y_m, want.y_m, 1e-12);
+  EXPECT_NEAR(l.goal().T_odom_goal.yaw_rad, want.yaw_rad, 1e-12);
+  // Round again to node 11, now the end: a stop goal, and reaching it finishes.
+  for (std::size_t k = 1; k <= 11; ++k) {
+    l.advance(l.goal().T_odom_goal);
+    ASSERT_EQ(l.goal().index, k);
+    if (k == 5) {
+      ASSERT_TRUE(l.set_end(11));
+      EXPECT_EQ(l.end(), std::optional<std::size_t>(11));
+    }
+  }
+  EXPECT_TRUE(l.goal().stop);
+  EXPECT_EQ(l.advance(l.goal().T_odom_goal), LocaliserState::finished);
+  // Setting the end while driving to it makes the current goal a stop goal at once.
+  Localiser m = make(nodes, cfg);
+  start_at(m, 3, start);
+  ASSERT_EQ(m.goal().index, 4u);
+  EXPECT_FALSE(m.goal().stop);
+  ASSERT_TRUE(m.set_end(4));
+  EXPECT_TRUE(m.goal().stop);
+  ASSERT_TRUE(m.set_end(std::nullopt));
+  EXPECT_FALSE(m.goal().stop);
 }
 
 TEST(Localiser, TurnCorrectionByHand) {

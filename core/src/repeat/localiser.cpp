@@ -72,6 +72,24 @@ Result<void> Localiser::set_config(const LocaliserConfig& c) {
   return {};
 }
 
+Result<void> Localiser::set_closure(const Pose2& T_last_first) {
+  if (!config_.circular) return fail(ErrorCode::invalid_argument, "localiser: a closing step needs a circular map");
+  closure_ = T_last_first;
+  closing_m_ = T_last_first.t().norm();
+  return {};
+}
+
+Result<void> Localiser::set_end(std::optional<std::size_t> node) {
+  if (!config_.circular) return fail(ErrorCode::invalid_argument, "localiser: an end node needs a circular map (an open route ends at its last node)");
+  if (node && *node >= nodes_.size())
+    return fail(ErrorCode::invalid_argument, fmt::format("localiser: end node {} is not in the map ({} nodes)", *node, nodes_.size()));
+  end_ = node;
+  // The goal being driven to may have become the end (or stopped being it).
+  std::size_t next = 0;
+  goal_.stop = nodes_[goal_.index].kind == NodeKind::turning || !next_index(goal_.index, next);
+  return {};
+}
+
 double Localiser::progress(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) noexcept {
   const Eigen::Vector2d ab = b - a;
   const double len2 = ab.squaredNorm();
@@ -136,6 +154,7 @@ bool Localiser::peak_offset(std::span<const double> offsets, std::span<const Can
 }
 
 bool Localiser::next_index(std::size_t k, std::size_t& next) const noexcept {
+  if (end_ && k == *end_) return false;
   if (k + 1 < nodes_.size()) {
     next = k + 1;
     return true;
@@ -145,6 +164,11 @@ bool Localiser::next_index(std::size_t k, std::size_t& next) const noexcept {
     return true;
   }
   return false;
+}
+
+Pose2 Localiser::increment(std::size_t k, std::size_t next) const noexcept {
+  if (closure_ && next == 0 && k + 1 == nodes_.size()) return *closure_;
+  return nodes_[k].T_odom_base.inverse() * nodes_[next].T_odom_base;
 }
 
 void Localiser::set_goal(std::size_t k) noexcept {
@@ -216,7 +240,7 @@ void Localiser::start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us
     state_ = LocaliserState::finished;
     return;
   }
-  goal_.T_odom_goal = prev_goal_ * (nodes_[node].T_odom_base.inverse() * nodes_[k].T_odom_base);
+  goal_.T_odom_goal = prev_goal_ * increment(node, k);
   set_goal(k);
   state_ = LocaliserState::repeating;
 }
@@ -247,7 +271,7 @@ LocaliserState Localiser::advance(const Pose2& T_odom_base_in) noexcept {
     const std::size_t k = goal_.index;
     prev_goal_ = goal_.T_odom_goal;
     prev_index_ = k;
-    goal_.T_odom_goal = goal_.T_odom_goal * (nodes_[k].T_odom_base.inverse() * nodes_[next].T_odom_base);
+    goal_.T_odom_goal = goal_.T_odom_goal * increment(k, next);
     set_goal(next);
   }
   return state_;

@@ -4,6 +4,7 @@
 /// goal from those matches (lateral, Eq. 4-7; along-path, Eq. 8-9). Pure and synchronous.
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -120,6 +121,17 @@ class Localiser {
   /// kept, the search window follows the new half width. Errors (nothing changed) for a config
   /// validate() refuses, or one that changes goal_spacing_m or circular (properties of the map).
   Result<void> set_config(const LocaliserConfig& config);
+  /// Circular maps: the taught step from the last node to node 0. By default it comes from the
+  /// nodes' odometry poses (T_last^-1 T_0), which carry the teach's odometry drift around the
+  /// whole loop (1.7 m on indoor-1); route_closure() on consistent poses gives the true step.
+  /// Errors on a map that is not circular.
+  Result<void> set_closure(const Pose2& T_last_first);
+  /// Circular maps: makes `node` the end of the route (the last lap of a repeat of several):
+  /// it becomes a stop goal and reaching it finishes; none (the default) goes round for ever.
+  /// Errors on a map that is not circular or for a node not in the map.
+  Result<void> set_end(std::optional<std::size_t> node);
+  /// The end set_end() made, if any.
+  std::optional<std::size_t> end() const noexcept { return end_; }
 
   /// Eq. 5: progress of point p along the segment a -> b (0 at a, 1 at b); 0 for a degenerate segment.
   static double progress(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) noexcept;
@@ -151,6 +163,7 @@ class Localiser {
   Localiser(std::vector<MapNode> nodes, const LocaliserConfig& config);
   void start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us) noexcept;
   bool next_index(std::size_t k, std::size_t& next) const noexcept;
+  Pose2 increment(std::size_t k, std::size_t next) const noexcept;
   void set_goal(std::size_t k) noexcept;
   void fill_window() noexcept;
   void fill_around(std::vector<std::uint32_t>& out, std::size_t center, int half_width) const noexcept;
@@ -172,6 +185,8 @@ class Localiser {
   TimeUs last_update_us_ = 0;
   std::vector<double> arc_m_;        // arc length of the route at each node
   double closing_m_ = 0.0;           // last node -> node 0 (circular maps)
+  std::optional<Pose2> closure_;     // set_closure(): the step from the last node to node 0
+  std::optional<std::size_t> end_;   // set_end(): the node the route ends at (circular maps)
   Pose2 last_pose_;
   double weak_distance_m_ = 0.0;
   double pushed_m_ = 0.0;  // Eq. 9 push applied to the current goal so far (kMaxPushPerGoal)
