@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include "evtr/metrics/run_evaluator.hpp"
+
 namespace evtr {
 
 Verdict judge(const RunOutcome& outcome) {
@@ -20,11 +22,16 @@ Verdict judge(const RunOutcome& outcome) {
   return v;
 }
 
+std::size_t nearest_rank_index(std::size_t count, double p) noexcept {
+  if (count == 0) return 0;
+  const double n = static_cast<double>(count);
+  const double rank = std::clamp(std::ceil(std::clamp(p, 0.0, 100.0) / 100.0 * n), 1.0, n);
+  return static_cast<std::size_t>(rank) - 1;
+}
+
 double percentile_nearest_rank(std::span<double> values, double p) noexcept {
   if (values.empty()) return 0.0;
-  const double n = static_cast<double>(values.size());
-  const double rank = std::clamp(std::ceil(std::clamp(p, 0.0, 100.0) / 100.0 * n), 1.0, n);
-  const auto k = static_cast<std::ptrdiff_t>(rank) - 1;
+  const auto k = static_cast<std::ptrdiff_t>(nearest_rank_index(values.size(), p));
   std::nth_element(values.begin(), values.begin() + k, values.end());
   return values[static_cast<std::size_t>(k)];
 }
@@ -49,38 +56,24 @@ Result<RunEvaluation> evaluate_run(const RunRecord& record, const EvaluationConf
   if (record.teach.size() < 2) return fail(ErrorCode::invalid_argument, "run evaluation: fewer than two teach samples");
   if (record.corrections < 0)
     return fail(ErrorCode::invalid_argument, fmt::format("run evaluation: {} corrections", record.corrections));
-  RunEvaluation ev;
-  ev.teach_length_m = path_length_m(record.teach);
-  if (!(ev.teach_length_m > 0.0)) return fail(ErrorCode::invalid_argument, "run evaluation: the teach path has no length");
-
-  auto samples = cross_track_errors(record.teach, record.repeat);
-  if (!samples) return std::unexpected(std::move(samples.error()));
-  ev.samples = std::move(*samples);
-  auto bins = xte_by_distance(ev.samples, config.series_bin_m);
-  if (!bins) return std::unexpected(std::move(bins.error()));
-  ev.by_distance = std::move(*bins);
-  auto progress = furthest_progress_m(record.teach, record.repeat, config.progress_window_m);
-  if (!progress) return std::unexpected(std::move(progress.error()));
-  ev.progress_m = *progress;
-  ev.xte = xte_stats(ev.samples);
-  ev.travelled_m = ev.samples.empty() ? 0.0 : ev.samples.back().travelled_m;
-  ev.duration_s = record.repeat.size() < 2 ? 0.0 : to_seconds(record.repeat.back().t_us - record.repeat.front().t_us);
-
-  RunSummary& s = ev.summary;
-  const Verdict verdict = judge(record.outcome);
-  s.success = verdict.success;
-  s.failure_reason = verdict.failure_reason;
-  // A finished run completed its route by definition; the projection of its last samples can fall
-  // a few centimetres short of the teach's last sample, which is not a shortfall worth reporting.
-  s.length_fraction = s.success ? 1.0 : std::clamp(ev.progress_m / ev.teach_length_m, 0.0, 1.0);
-  s.xte_mean_m = ev.xte.mean_m;
-  s.xte_std_m = ev.xte.std_m;
-  s.xte_max_m = ev.xte.max_m;
-  s.corrections = record.corrections;
-  s.correction_rate_hz = ev.duration_s > 0.0 ? static_cast<double>(record.corrections) / ev.duration_s : 0.0;
+  auto evaluator = RunEvaluator::make(record.teach, config);
+  if (!evaluator) return std::unexpected(std::move(evaluator.error()));
+  std::vector<XteSample> samples;
+  samples.reserve(record.repeat.size());
+  for (const TrackSample& r : record.repeat) {
+    auto x = evaluator->add(r);
+    if (!x) return std::unexpected(std::move(x.error()));
+    samples.push_back(*x);
+  }
   std::vector<double> latencies(record.match_latencies_us.begin(), record.match_latencies_us.end());
-  s.match_latency_us_p50 = percentile_nearest_rank(latencies, 50.0);
-  s.match_latency_us_p99 = percentile_nearest_rank(latencies, 99.0);
+  const double p50 = percentile_nearest_rank(latencies, 50.0);
+  const double p99 = percentile_nearest_rank(latencies, 99.0);
+  auto ev = evaluator->finish(record.outcome, record.corrections, p50, p99, [&](const std::function<void(double)>& f) -> Result<void> {
+    for (const XteSample& x : samples) f(x.xte_m);
+    return {};
+  });
+  if (!ev) return std::unexpected(std::move(ev.error()));
+  ev->samples = std::move(samples);
   return ev;
 }
 

@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "evtr/metrics/run_evaluator.hpp"
+
 namespace evtr {
 
 namespace {
@@ -102,42 +104,11 @@ double path_length_m(std::span<const TrackSample> samples) noexcept {
 
 Result<double> furthest_progress_m(std::span<const TrackSample> teach, std::span<const TrackSample> repeat,
                                    double window_m) {
-  if (teach.size() < 2) return fail(ErrorCode::invalid_argument, "route progress: fewer than two teach samples");
-  if (!(window_m > 0.0) || !std::isfinite(window_m))
-    return fail(ErrorCode::invalid_argument, fmt::format("route progress: window of {} m", window_m));
-  if (auto ok = check_finite(teach, "teach"); !ok) return std::unexpected(std::move(ok.error()));
+  auto tracker = ProgressTracker::make(teach, window_m);
+  if (!tracker) return std::unexpected(std::move(tracker.error()));
   if (auto ok = check_finite(repeat, "repeat"); !ok) return std::unexpected(std::move(ok.error()));
-
-  std::vector<double> arc(teach.size(), 0.0);  // arc length at each teach sample
-  for (std::size_t i = 1; i < teach.size(); ++i) arc[i] = arc[i - 1] + (position(teach[i]) - position(teach[i - 1])).norm();
-  const std::size_t segments = teach.size() - 1;
-
-  double current = 0.0, furthest = 0.0;
-  for (const TrackSample& r : repeat) {
-    const Eigen::Vector2d p = position(r);
-    // Segments whose arc range [arc[i], arc[i + 1]] meets [current - window, current + window].
-    const auto lo_it = std::lower_bound(arc.begin(), arc.end(), current - window_m);
-    const auto hi_it = std::upper_bound(arc.begin(), arc.end(), current + window_m);
-    const std::size_t first = lo_it == arc.begin() ? 0 : static_cast<std::size_t>(lo_it - arc.begin()) - 1;
-    const std::size_t last = std::min(segments - 1, static_cast<std::size_t>(hi_it - arc.begin()) - 1);
-    double best_d2 = std::numeric_limits<double>::infinity(), best_arc = current;
-    for (std::size_t i = first; i <= last; ++i) {
-      const Eigen::Vector2d a = position(teach[i]), ab = position(teach[i + 1]) - a;
-      const double len2 = ab.squaredNorm();
-      const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-      const double d2 = (a + t * ab - p).squaredNorm();
-      const double s = arc[i] + t * (arc[i + 1] - arc[i]);
-      // Equally close: the projection nearest the previous one, so a robot standing where the teach
-      // turned in place does not jump to the end of the turn.
-      if (d2 < best_d2 || (d2 == best_d2 && std::abs(s - current) < std::abs(best_arc - current))) {
-        best_d2 = d2;
-        best_arc = s;
-      }
-    }
-    current = best_arc;
-    furthest = std::max(furthest, current);
-  }
-  return furthest;
+  for (const TrackSample& r : repeat) tracker->add(position(r));
+  return tracker->furthest_m();
 }
 
 }  // namespace evtr

@@ -45,6 +45,10 @@ Verdict judge(const RunOutcome& outcome);
 /// values. Sorts `values` in place (partially).
 double percentile_nearest_rank(std::span<double> values, double p) noexcept;
 
+/// The 0-based index in sorted order of the nearest-rank p-th percentile of `count` values
+/// (ceil(p / 100 * count) - 1, p clamped to [0, 100]); 0 for no values.
+std::size_t nearest_rank_index(std::size_t count, double p) noexcept;
+
 /// One run's result: exactly the fields of result.json.
 struct RunSummary {
   bool success = false;                       ///< see Verdict
@@ -90,7 +94,7 @@ struct EvaluationConfig {
 struct RunEvaluation {
   RunSummary summary;              ///< result.json
   XteStats xte;                    ///< XTE statistics (with the sample count)
-  std::vector<XteSample> samples;  ///< XTE of every repeat sample
+  std::vector<XteSample> samples;  ///< XTE of every repeat sample (RunEvaluator: a decimated series)
   std::vector<XteBin> by_distance; ///< XTE vs distance travelled
   double teach_length_m = 0.0;     ///< length of the teach path
   double progress_m = 0.0;         ///< furthest progress along the teach path
