@@ -166,11 +166,6 @@ bool Localiser::next_index(std::size_t k, std::size_t& next) const noexcept {
   return false;
 }
 
-Pose2 Localiser::increment(std::size_t k, std::size_t next) const noexcept {
-  if (closure_ && next == 0 && k + 1 == nodes_.size()) return *closure_;
-  return nodes_[k].T_odom_base.inverse() * nodes_[next].T_odom_base;
-}
-
 void Localiser::set_goal(std::size_t k) noexcept {
   std::size_t next = 0;
   goal_.index = k;
@@ -240,7 +235,8 @@ void Localiser::start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us
     state_ = LocaliserState::finished;
     return;
   }
-  goal_.T_odom_goal = prev_goal_ * increment(node, k);
+  if (closes(node, k)) goal_.T_odom_goal = prev_goal_ * *closure_;
+  else goal_.T_odom_goal = prev_goal_ * (nodes_[node].T_odom_base.inverse() * nodes_[k].T_odom_base);
   set_goal(k);
   state_ = LocaliserState::repeating;
 }
@@ -271,7 +267,10 @@ LocaliserState Localiser::advance(const Pose2& T_odom_base_in) noexcept {
     const std::size_t k = goal_.index;
     prev_goal_ = goal_.T_odom_goal;
     prev_index_ = k;
-    goal_.T_odom_goal = goal_.T_odom_goal * increment(k, next);
+    // The ordinary step stays written out in place: with FMA contraction the last bits of a goal
+    // depend on how the expression is shaped, and a repeat must stay bit-identical run to run.
+    if (closes(k, next)) goal_.T_odom_goal = goal_.T_odom_goal * *closure_;
+    else goal_.T_odom_goal = goal_.T_odom_goal * (nodes_[k].T_odom_base.inverse() * nodes_[next].T_odom_base);
     set_goal(next);
   }
   return state_;

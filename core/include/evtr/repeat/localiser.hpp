@@ -163,7 +163,8 @@ class Localiser {
   Localiser(std::vector<MapNode> nodes, const LocaliserConfig& config);
   void start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us) noexcept;
   bool next_index(std::size_t k, std::size_t& next) const noexcept;
-  Pose2 increment(std::size_t k, std::size_t next) const noexcept;
+  // The step k -> next is the closing one, given by set_closure().
+  bool closes(std::size_t k, std::size_t next) const noexcept { return closure_ && next == 0 && k + 1 == nodes_.size(); }
   void set_goal(std::size_t k) noexcept;
   void fill_window() noexcept;
   void fill_around(std::vector<std::uint32_t>& out, std::size_t center, int half_width) const noexcept;
