@@ -10,6 +10,8 @@
 #include <string>
 #include <unistd.h>
 
+#include "temp_dir.hpp"
+
 namespace evtr::test {
 
 /// What one run of the CLI produced.
@@ -17,25 +19,6 @@ struct CliResult {
   int exit_code = -1;  ///< process exit status (-1 if it did not exit normally)
   std::string out;     ///< stdout
   std::string err;     ///< stderr
-};
-
-/// A fresh directory under the system temp dir, removed by the destructor.
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "evtr-test-XXXXXX").string();
-    path_ = ::mkdtemp(tmpl.data());
-  }
-  ~TempDir() { std::error_code ec; std::filesystem::remove_all(path_, ec); }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  /// The directory.
-  const std::filesystem::path& path() const { return path_; }
-  /// A path inside it.
-  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  std::filesystem::path path_;
 };
 
 inline std::string slurp(const std::filesystem::path& p) {
