@@ -75,8 +75,12 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   std::error_code ec;
   if (fs::exists(o.out, ec) && !fs::is_empty(o.out, ec) && !o.force)
     return report({ErrorCode::invalid_argument, o.out + ": run directory exists and is not empty (use --force to replace it)"});
+  if (o.force && fs::exists(o.out, ec)) {
+    fs::remove_all(o.out, ec);
+    if (ec) return report({ErrorCode::io, o.out + ": cannot remove: " + ec.message()});
+  }
   app::SteadyClock clock;
-  auto live = app::LiveRepeat::make(*map, *config, opt, clock);
+  auto live = app::LiveRepeat::make(*map, *config, opt, o.out, clock);
   if (!live) return report(live.error());
   std::signal(SIGINT, on_sigint);
   Progress progress(fmt::format("repeat {} {} (real time)", map->world.name, o.method), 1000);
@@ -84,8 +88,6 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   progress.done();
   std::signal(SIGINT, SIG_DFL);
   if (!run) return report(run.error());
-  if (o.force && fs::exists(o.out, ec)) fs::remove_all(o.out, ec);
-  if (auto ok = app::write_repeat_outputs(*run, o.out); !ok) return report(ok.error());
   if (!o.no_plots)
     if (auto ok = app::write_run_plots(*run, o.out); !ok) return report(ok.error());
   const RunSummary& s = run->evaluation.summary;

@@ -98,10 +98,9 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   auto map = app::load_sim_map(o.map);
   if (!map) return report(map.error());
   Progress progress(fmt::format("sim repeat {} {}", map->world.name, o.method), 1000);
-  auto run = app::sim_repeat(*map, *config, opt, [&](double f) { progress.update(static_cast<std::uint64_t>(f * 1000.0)); });
+  auto run = app::sim_repeat(*map, *config, opt, o.out, [&](double f) { progress.update(static_cast<std::uint64_t>(f * 1000.0)); });
   progress.done();
   if (!run) return report(run.error());
-  if (auto ok = app::write_repeat_outputs(*run, o.out); !ok) return report(ok.error());
   if (!o.no_plots)
     if (auto ok = app::write_run_plots(*run, o.out); !ok) return report(ok.error());
   const RunSummary& s = run->evaluation.summary;

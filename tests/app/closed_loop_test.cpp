@@ -7,12 +7,14 @@
 #include <gtest/gtest.h>
 
 #include "built_once.hpp"
+#include "temp_dir.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <numbers>
 #include <optional>
@@ -89,10 +91,12 @@ class ClosedLoop : public ::testing::Test {
   static void TearDownTestSuite() { map_.reset(); }
   void SetUp() override { ASSERT_TRUE(map_) << "teach failed: " << error_; }
 
-  // A deterministic repeat (fixed 100 us match latency) with its figures printed.
-  static SimRepeatResult repeat(const std::string& label, SimRepeatOptions opt) {
+  // A deterministic repeat (fixed 100 us match latency) with its figures printed; its run
+  // directory is `out` (default: a temporary one).
+  static SimRepeatResult repeat(const std::string& label, SimRepeatOptions opt, const fs::path& out = {}) {
     opt.latency = {false, 100.0};
-    auto run = sim_repeat(*map_, config_, opt);
+    test::TempDir tmp;
+    auto run = sim_repeat(*map_, config_, opt, out.empty() ? tmp.path() : out);
     EXPECT_TRUE(run) << label << ": " << (run ? "" : run.error().message);
     if (!run) return {};
     const auto& s = run->evaluation.summary;
@@ -140,7 +144,8 @@ TEST_F(ClosedLoop, StartOffTheSideAndTurnedConvergesWithinTenMetres) {
   opt.method = RepeatMethod::event;
   opt.global_localisation = false;
   opt.start = from_start(Pose2{0.0, 0.3, -10.0 * kDeg});
-  const auto run = repeat("offset start, event", opt);
+  test::TempDir out;
+  const auto run = repeat("offset start, event", opt, out.path());
   const auto c = convergence(run.evaluation, 10.0, 0.05);
   std::printf("offset start: XTE max after 10 m %.4f m; below 5 cm for good after %.2f m travelled\n", c.max_after_m,
               c.settled_at_m);
@@ -157,11 +162,22 @@ TEST_F(ClosedLoop, StartOffTheSideAndTurnedConvergesWithinTenMetres) {
   const std::string json = result_json(run);
   EXPECT_NE(json.find("\"best_rho_p50\""), std::string::npos);
   EXPECT_NE(json.find("\"best_score_p50\""), std::string::npos);
-  ASSERT_FALSE(run.corrections.empty());
-  for (const auto& cand : run.corrections.front().candidates) {
-    EXPECT_GT(cand.rho, 0.0);
-    EXPECT_GE(cand.rho, cand.score);
+  // The first correction's candidates, node:offset:score:rho separated by ';' in the last column.
+  std::ifstream csv(out / "corrections.csv");
+  std::string header, first;
+  ASSERT_TRUE(std::getline(csv, header) && std::getline(csv, first)) << "no correction in corrections.csv";
+  const std::string candidates = first.substr(first.rfind(',') + 1);
+  int seen = 0;
+  for (std::size_t at = 0; at < candidates.size(); ++seen) {
+    const std::size_t end = std::min(candidates.find(';', at), candidates.size());
+    const std::string cand = candidates.substr(at, end - at);
+    const double score = std::stod(cand.substr(cand.find(':', cand.find(':') + 1) + 1));
+    const double rho = std::stod(cand.substr(cand.rfind(':') + 1));
+    EXPECT_GT(rho, 0.0) << cand;
+    EXPECT_GE(rho, score) << cand;
+    at = end + 1;
   }
+  EXPECT_GE(seen, 5);
 }
 
 TEST_F(ClosedLoop, OdometryScaleErrorKeepsTheGoalOnTheTrueNode) {
@@ -203,7 +219,7 @@ Pose2 pose_part_way(const SimMap& m, std::size_t& node) {
 
 // The true node when localisation picked its node: the first trajectory row with a goal.
 std::int64_t true_node_at_localisation(const SimRepeatResult& run) {
-  for (const auto& r : run.trajectory)
+  for (const auto& r : run.trajectory_series)  // every row: the run is shorter than the series
     if (r.goal >= 0) return r.nearest;
   return -1;
 }

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "built_once.hpp"
+#include "temp_dir.hpp"
 #include "evtr/app/live_repeat.hpp"
 #include "evtr/hw/sim/world.hpp"
 
@@ -45,6 +46,7 @@ std::unique_ptr<SimMap> LiveRepeatSmoke::map_;
 // teleop message during the pause (it must expire after 0.25 s), and resumes half a second later.
 TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
   SteadyClock clock;
+  test::TempDir out;
   LiveRepeatOptions o;
   o.run.seed = 2;
   LiveRepeat* self = nullptr;
@@ -72,7 +74,7 @@ TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
     }
   };
   const Config config;
-  auto live = LiveRepeat::make(*map_, config, o, clock);
+  auto live = LiveRepeat::make(*map_, config, o, out.path(), clock);
   ASSERT_TRUE(live) << live.error().message;
   self = live->get();
   auto run = (*live)->run();
@@ -115,6 +117,7 @@ TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
 TEST_F(LiveRepeatSmoke, ADeviceFaultStopsTheRobot) {
   for (const bool camera : {true, false}) {
     SteadyClock clock;
+    test::TempDir out;
     LiveRepeatOptions o;
     LiveRepeat* self = nullptr;
     TimeUs cut_at = -1;
@@ -125,7 +128,7 @@ TEST_F(LiveRepeatSmoke, ADeviceFaultStopsTheRobot) {
         cut_at = s.t_us;
       }
     };
-    auto live = LiveRepeat::make(*map_, Config{}, o, clock);
+    auto live = LiveRepeat::make(*map_, Config{}, o, out.path(), clock);
     ASSERT_TRUE(live) << live.error().message;
     self = live->get();
     auto run = (*live)->run();
@@ -143,6 +146,7 @@ TEST_F(LiveRepeatSmoke, ADeviceFaultStopsTheRobot) {
 // An e-stop latches until reset; reset leaves the repeat (headless: the run ends, aborted).
 TEST_F(LiveRepeatSmoke, AnEStopLatchesUntilReset) {
   SteadyClock clock;
+  test::TempDir out;
   LiveRepeatOptions o;
   LiveRepeat* self = nullptr;
   TimeUs stop_at = -1;
@@ -177,7 +181,7 @@ TEST_F(LiveRepeatSmoke, AnEStopLatchesUntilReset) {
       self->post(ResetCommand{});
     }
   };
-  auto live = LiveRepeat::make(*map_, Config{}, o, clock);
+  auto live = LiveRepeat::make(*map_, Config{}, o, out.path(), clock);
   ASSERT_TRUE(live) << live.error().message;
   self = live->get();
   auto run = (*live)->run();
@@ -191,11 +195,12 @@ TEST_F(LiveRepeatSmoke, AnEStopLatchesUntilReset) {
 
 TEST_F(LiveRepeatSmoke, AnInterruptAbortsWithCompleteOutputs) {
   SteadyClock clock;
+  test::TempDir out;
   std::atomic<bool> interrupt{false};
   LiveRepeatOptions o;
   o.interrupt = &interrupt;
   const Config config;
-  auto live = LiveRepeat::make(*map_, config, o, clock);
+  auto live = LiveRepeat::make(*map_, config, o, out.path(), clock);
   ASSERT_TRUE(live) << live.error().message;
   // Ctrl-C a fifth of the way along the route (the progress callback runs on the control loop).
   auto run = (*live)->run([&](double f) {
@@ -206,25 +211,22 @@ TEST_F(LiveRepeatSmoke, AnInterruptAbortsWithCompleteOutputs) {
   EXPECT_EQ(run->evaluation.summary.failure_reason, "aborted");
   EXPECT_GT(run->evaluation.summary.length_fraction, 0.1);
   EXPECT_LT(run->evaluation.summary.length_fraction, 0.6);
-  EXPECT_FALSE(run->trajectory.empty());
-  const fs::path out = fs::temp_directory_path() / ("evtr-live-test-" + std::to_string(::getpid()));
-  ASSERT_TRUE(write_repeat_outputs(*run, out));
-  EXPECT_TRUE(fs::exists(out / "result.json"));
-  EXPECT_TRUE(fs::exists(out / "trajectory.csv"));
-  std::error_code ec;
-  fs::remove_all(out, ec);
+  EXPECT_FALSE(run->trajectory_series.empty());
+  for (const char* f : {"result.json", "trajectory.csv", "corrections.csv"}) EXPECT_TRUE(fs::exists(out / f)) << f;
+  EXPECT_FALSE(fs::exists(out / "trajectory.csv.partial"));
 }
 
 TEST_F(LiveRepeatSmoke, RefusesWhatItCannotRun) {
   SteadyClock clock;
+  test::TempDir out;
   LiveRepeatOptions o;
   o.run.method = RepeatMethod::dallosto;
-  auto live = LiveRepeat::make(*map_, Config{}, o, clock);
+  auto live = LiveRepeat::make(*map_, Config{}, o, out.path(), clock);
   ASSERT_FALSE(live);
   EXPECT_NE(live.error().message.find("dallosto"), std::string::npos) << live.error().message;
   o.run.method = RepeatMethod::event;
   o.control_rate_hz = 0.0;
-  auto bad = LiveRepeat::make(*map_, Config{}, o, clock);
+  auto bad = LiveRepeat::make(*map_, Config{}, o, out.path(), clock);
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.error().message.find("--control-rate"), std::string::npos) << bad.error().message;
 }

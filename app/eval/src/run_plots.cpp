@@ -32,7 +32,7 @@ Result<void> write_trajectory_plot(const std::filesystem::path& png, const std::
   p.series.push_back(std::move(t));
   for (const auto& lr : runs) {
     Series s{lr.label, {}, {}, {}};
-    for (const auto& row : lr.run->trajectory) s.x.push_back(row.truth.x_m), s.y.push_back(row.truth.y_m);
+    for (const auto& row : lr.run->trajectory_series) s.x.push_back(row.truth.x_m), s.y.push_back(row.truth.y_m);
     p.series.push_back(std::move(s));
   }
   if (!teach.empty()) {
@@ -72,10 +72,8 @@ Result<void> write_corrections_plot(const std::filesystem::path& png, const SimR
   Series off{"interpolated offset dtheta (applied corrections)", {}, {}, {}};
   Series xte{"cross-track error [cm] (ground truth)", {}, {}, {}};
   const double deg = 180.0 / 3.14159265358979323846;
-  // At most ~4000 points: the plot is for reading, not for every correction.
-  const std::size_t step = std::max<std::size_t>(1, run.corrections.size() / 4000);
-  for (std::size_t i = 0; i < run.corrections.size(); i += step) {
-    const auto& c = run.corrections[i];
+  // The run's decimated series (at most ~4000 points): the plot is for reading, not for every correction.
+  for (const auto& c : run.correction_series) {
     if (!c.correction.applied) continue;
     off.x.push_back(to_seconds(c.t_us));
     off.y.push_back(c.correction.dtheta_rad * deg);

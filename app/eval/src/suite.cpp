@@ -128,10 +128,10 @@ std::shared_ptr<SimRepeatResult> slim_copy(const SimRepeatResult& r) {
   s->world = r.world;
   s->seed = r.seed;
   s->speed_mps = r.speed_mps;
-  const std::size_t n = r.trajectory.size();
+  const std::size_t n = r.trajectory_series.size();
   const std::size_t step = std::max<std::size_t>(1, n / 4000);
-  for (std::size_t i = 0; i < n; i += step) s->trajectory.push_back(r.trajectory[i]);
-  if (n > 0 && (n - 1) % step != 0) s->trajectory.push_back(r.trajectory.back());
+  for (std::size_t i = 0; i < n; i += step) s->trajectory_series.push_back(r.trajectory_series[i]);
+  if (n > 0 && (n - 1) % step != 0) s->trajectory_series.push_back(r.trajectory_series.back());
   return s;
 }
 
@@ -156,7 +156,7 @@ std::shared_ptr<SimRepeatResult> slim_from_disk(const fs::path& dir, const Suite
     TrajectoryRow row;
     row.t_us = s.t_us;
     row.truth = Pose2{s.x_m, s.y_m, 0.0};
-    r.trajectory.push_back(row);
+    r.trajectory_series.push_back(row);
   }
   return slim_copy(r);
 }
@@ -540,7 +540,7 @@ Result<void> trajectory_plot(const fs::path& png, const std::string& title, cons
   p.series.push_back(std::move(t));
   for (const auto& l : lines) {
     Series s{l.label, {}, {}, l.style};
-    for (const auto& row : l.run->trajectory) s.x.push_back(row.truth.x_m), s.y.push_back(row.truth.y_m);
+    for (const auto& row : l.run->trajectory_series) s.x.push_back(row.truth.x_m), s.y.push_back(row.truth.y_m);
     p.series.push_back(std::move(s));
   }
   if (!teach.empty()) {
@@ -917,9 +917,8 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
       // The paper's protocol: the robot is put down at the taught start, so the repeat starts at
       // node 0 (global localisation is tested on its own: tests/app/closed_loop_test.cpp).
       opt.global_localisation = false;
-      auto result = sim_repeat(*map, spec.config, opt);
+      auto result = sim_repeat(*map, spec.config, opt, dir);
       if (!result) error = result.error();
-      else if (auto ok = write_repeat_outputs(*result, dir); !ok) error = ok.error();
       else if (auto plotted = spec.plots ? write_run_plots(*result, dir) : Result<void>{}; !plotted) error = plotted.error();
       else if (auto parsed = parse_result(result_json(*result), (t.rel_dir / "result.json").string()); !parsed) error = parsed.error();
       else {

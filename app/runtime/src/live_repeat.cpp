@@ -21,6 +21,7 @@
 #include "evtr/app/framing.hpp"
 #include "evtr/app/observer.hpp"
 #include "evtr/app/repeat_pipeline.hpp"
+#include "evtr/app/run_recorder.hpp"
 #include "evtr/common/log.hpp"
 #include "evtr/control/velocity_limits.hpp"
 #include "evtr/frames/binning.hpp"
@@ -90,8 +91,8 @@ Result<void> check(const LiveRepeatOptions& o) {
 
 struct LiveRepeat::Impl {
   Impl(const SimMap& m, const Config& c, const LiveRepeatOptions& o, const Clock& k, RepeatPipeline p, RepeatObserver obs,
-       std::unique_ptr<sim::LiveSim> s, std::optional<MapFramer> f)
-      : map(m), config(c), options(o), clock(k), pipe(std::move(p)), observer(std::move(obs)), live(std::move(s)),
+       RunRecorder r, std::unique_ptr<sim::LiveSim> s, std::optional<MapFramer> f)
+      : map(m), config(c), options(o), clock(k), pipe(std::move(p)), observer(std::move(obs)), recorder(std::move(r)), live(std::move(s)),
         framer(std::move(f)),
         frames("frames", FramePacket{BinaryFrame{m.map.parameters.frame.width, m.map.parameters.frame.height,
                                                  std::vector<std::uint8_t>(static_cast<std::size_t>(m.map.parameters.frame.width) *
@@ -111,13 +112,14 @@ struct LiveRepeat::Impl {
   LiveRepeatOptions options;
   const Clock& clock;
 
-  std::mutex pipe_mutex;  // guards pipe, observer, res, latest, latencies, log, failure
+  std::mutex pipe_mutex;  // guards pipe, observer, recorder, res, latest, latencies, correction_row, log, failure
   RepeatPipeline pipe;
   RepeatObserver observer;
+  RunRecorder recorder;  // the run's rows and statistics, streamed into the run directory
   SimRepeatResult res;
   std::optional<MatchSnapshot> latest;
   LatencyWindow latencies;
-  std::vector<double> all_latencies_us, best_rhos, best_scores;
+  CorrectionRow correction_row;  // reused: its candidates keep their capacity
   std::int64_t corrections = 0;
   std::deque<LogLine> log;
   std::optional<Error> failure;
@@ -153,7 +155,7 @@ LiveRepeat::~LiveRepeat() = default;
 sim::LiveSim& LiveRepeat::devices() noexcept { return *impl_->live; }
 
 Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Config& config, const LiveRepeatOptions& o,
-                                                     const Clock& clock) {
+                                                     const std::filesystem::path& out, const Clock& clock) {
   if (auto ok = check(o); !ok) return std::unexpected(ok.error());
   if (uses_gray(o.run.method))
     return fail(ErrorCode::unsupported, fmt::format("--method {}: the live driver frames events only (the NCC baselines run in `evtr sim repeat`)",
@@ -182,7 +184,9 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
     if (!made) return std::unexpected(made.error());
     framer.emplace(std::move(*made));
   }
-  auto impl = std::make_unique<Impl>(m, config, o, clock, std::move(*pipe), std::move(*observer),
+  auto recorder = RunRecorder::make(out, m.truth);
+  if (!recorder) return std::unexpected(recorder.error());
+  auto impl = std::make_unique<Impl>(m, config, o, clock, std::move(*pipe), std::move(*observer), std::move(*recorder),
                                      std::make_unique<sim::LiveSim>(std::move(*sim)), std::move(*framer));
   impl->res.method = method_name(o.run.method);
   impl->res.world = m.world.name;
@@ -284,14 +288,9 @@ void LiveRepeat::Impl::matcher_loop() {
       continue;
     }
     ++res.matches;
-    if (!matches.empty()) {  // the frame statistics of result.json
-      const auto best = std::max_element(matches.begin(), matches.end(),
-                                         [](const CandidateMatch& x, const CandidateMatch& y) { return x.score < y.score; });
-      best_rhos.push_back(best->rho);
-      best_scores.push_back(best->score);
-    }
+    recorder.best(matches);  // the frame statistics of result.json
     latencies.add(took_us);
-    all_latencies_us.push_back(took_us);
+    recorder.latency(took_us);
     last_match_us.store(t_c);
     const AppliedMatch a = pipe.apply(window, matches, odom ? odom->T_odom_base : pkt.pose, t_c);
     if (!a.used) continue;
@@ -301,11 +300,17 @@ void LiveRepeat::Impl::matcher_loop() {
                            same_window ? curves : CorrelationCurves{}, a.correction};
     if (!a.correction.applied) continue;
     ++corrections;
-    CorrectionRow row{pkt.t_us, t_c, took_us, a.goal, a.correction, {}};
+    CorrectionRow& row = correction_row;
+    row.frame_us = pkt.t_us;
+    row.t_us = t_c;
+    row.latency_us = took_us;
+    row.goal = a.goal;
+    row.correction = a.correction;
+    row.candidates.clear();
     for (std::size_t i = 0; i < a.window.size(); ++i)
       row.candidates.push_back({a.window[i], subpixel_offsets ? a.matches[i].offset_subpx : a.matches[i].offset_px * 1.0,
                                 a.matches[i].score, a.matches[i].rho});
-    res.corrections.push_back(std::move(row));
+    recorder.correction(row);
   }
 }
 
@@ -426,7 +431,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
         m.warn(t, "fault: " + fault);
       }
       while (auto c = m.commands.pop(std::chrono::microseconds(0))) m.handle(*c, t, odom->T_odom_base);
-      ended = m.observer.step({t, *odom, truth.T_world_base, truth.collided, truth.collision_us, m.sent}, m.pipe, m.res);
+      ended = m.observer.step({t, *odom, truth.T_world_base, truth.collided, truth.collision_us, m.sent}, m.pipe, m.recorder, m.res);
       if (!ended && m.options.interrupt != nullptr && m.options.interrupt->load()) {  // Ctrl-C: outputs complete, "aborted"
         if (command_allowed(AbortCommand{}, m.pipe.state())) (void)m.pipe.operate(MissionEvent::abort, odom->T_odom_base, t);
         m.observer.end({.aborted = true});
@@ -504,13 +509,11 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   m.res.localisation = m.pipe.localisation();
   m.res.frames = m.frames_made.load();
   m.res.skipped_frames = m.frames.stats().dropped;
-  if (auto ok = evaluate(m.map, m.observer.outcome(), m.corrections, m.all_latencies_us, m.res); !ok)
-    return std::unexpected(ok.error());
+  if (auto ok = m.recorder.finish(m.observer.outcome(), m.corrections, m.res); !ok) return std::unexpected(ok.error());
   m.res.duration_s = to_seconds(m.live->now_us() - m.sim0_us);
-  m.res.best_rho_p50 = percentile_nearest_rank(m.best_rhos, 50.0);
-  m.res.best_score_p50 = percentile_nearest_rank(m.best_scores, 50.0);
   m.observer.summarise(m.res);
   m.res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (auto ok = write_result_json(m.res, m.recorder.dir()); !ok) return std::unexpected(ok.error());
   if (progress) progress(1.0);
   return std::move(m.res);
 }

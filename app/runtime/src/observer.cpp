@@ -39,7 +39,7 @@ Result<RepeatObserver> RepeatObserver::make(const SimMap& m, double off_route_m,
   return RepeatObserver(std::move(*teach_index), NodeTracker(std::move(node_truth)), off_route_m, budget_s);
 }
 
-bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, SimRepeatResult& res) {
+bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, RunRecorder& recorder, SimRepeatResult& res) {
   TrajectoryRow row;
   row.t_us = s.t_us;
   row.odom = s.odom.T_odom_base;
@@ -58,7 +58,7 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Sim
       if (err <= 1.0) ++goal_err_ok_;
     }
   }
-  res.trajectory.push_back(row);
+  recorder.trajectory(row);
 
   if (s.collided) {
     outcome_.collided = true;
@@ -103,23 +103,6 @@ double repeat_budget_s(double max_duration_s, const sim::Route& route, double ro
   double turns = 0.0;
   for (const auto& st : route.steps) turns += st.is_turn ? std::fabs(st.turn_rad) : std::numbers::pi / 2;
   return 3.0 * (route_len_m / speed_mps + turns / std::max(0.1, route.turn_radps)) + 60.0;
-}
-
-Result<void> evaluate(const SimMap& m, const RunOutcome& outcome, std::int64_t corrections,
-                      const std::vector<double>& latencies_us, SimRepeatResult& res) {
-  std::vector<TrackSample> repeat_truth;
-  repeat_truth.reserve(res.trajectory.size());
-  for (const auto& r : res.trajectory) repeat_truth.push_back({r.t_us, r.truth.x_m, r.truth.y_m});
-  RunRecord rec;
-  rec.teach = m.truth;
-  rec.repeat = repeat_truth;
-  rec.outcome = outcome;
-  rec.corrections = corrections;
-  rec.match_latencies_us = latencies_us;
-  auto ev = evaluate_run(rec);
-  if (!ev) return std::unexpected(ev.error());
-  res.evaluation = std::move(*ev);
-  return {};
 }
 
 }  // namespace evtr::app

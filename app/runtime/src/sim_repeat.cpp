@@ -20,6 +20,7 @@
 #include "evtr/app/logs.hpp"
 #include "evtr/app/observer.hpp"
 #include "evtr/app/repeat_pipeline.hpp"
+#include "evtr/app/run_recorder.hpp"
 #include "evtr/app/sim_runs.hpp"
 #include "evtr/frames/binning.hpp"
 #include "evtr/metrics/nearest.hpp"
@@ -48,8 +49,9 @@ struct InFlight {
 // odometry pose of that moment (interpolated within the control period prev -> cur).
 class SteppedMatching {
  public:
-  SteppedMatching(RepeatPipeline& pipe, const LatencyModel& latency, Geometry frame, bool subpixel, SimRepeatResult& res)
-      : pipe_(pipe), latency_(latency), subpixel_(subpixel), res_(res),
+  SteppedMatching(RepeatPipeline& pipe, const LatencyModel& latency, Geometry frame, bool subpixel, SimRepeatResult& res,
+                  RunRecorder& recorder)
+      : pipe_(pipe), latency_(latency), subpixel_(subpixel), res_(res), recorder_(recorder),
         pending_{frame.width, frame.height,
                  std::vector<std::uint8_t>(static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height), 0)} {
     flight_.window.reserve(64);
@@ -102,7 +104,6 @@ class SteppedMatching {
   bool take_localised() noexcept { return std::exchange(localised_, false); }
 
   std::int64_t corrections = 0;
-  std::vector<double> latencies_us, best_rhos, best_scores;  // per match
 
  private:
   Result<void> start(const RepeatFrame& f, TimeUs start_us) {
@@ -112,7 +113,7 @@ class SteppedMatching {
     if (auto ok = pipe_.matcher().match(f, flight_.window, flight_.matches); !ok) return ok;
     const double took_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     ++res_.matches;
-    latencies_us.push_back(took_us);
+    recorder_.latency(took_us);
     flight_.latency_us = latency_.measured ? took_us : latency_.fixed_us;
     flight_.frame_us = f.t_us;
     flight_.t_done_us = start_us + std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(flight_.latency_us)));
@@ -122,32 +123,30 @@ class SteppedMatching {
 
   void apply() {
     const TimeUs t_c = flight_.t_done_us;
-    if (!flight_.matches.empty()) {  // the frame statistics of result.json
-      const auto best = std::max_element(flight_.matches.begin(), flight_.matches.end(),
-                                         [](const CandidateMatch& a, const CandidateMatch& b) { return a.score < b.score; });
-      best_rhos.push_back(best->rho);
-      best_scores.push_back(best->score);
-    }
+    recorder_.best(flight_.matches);  // the frame statistics of result.json
     const AppliedMatch a = pipe_.apply(flight_.window, flight_.matches, detail::interpolate(prev_, cur_, t_c), t_c);
     flight_.active = false;
     if (!a.used || !a.correction.applied) return;
     ++corrections;
-    CorrectionRow row;
+    CorrectionRow& row = row_;  // reused: its candidates keep their capacity
     row.frame_us = flight_.frame_us;
     row.t_us = t_c;
     row.latency_us = flight_.latency_us;
     row.goal = a.goal;
     row.correction = a.correction;
+    row.candidates.clear();
     for (std::size_t i = 0; i < a.window.size(); ++i)
       row.candidates.push_back({a.window[i], subpixel_ ? a.matches[i].offset_subpx : a.matches[i].offset_px * 1.0,
                                 a.matches[i].score, a.matches[i].rho});
-    res_.corrections.push_back(std::move(row));
+    recorder_.correction(row);
   }
 
   RepeatPipeline& pipe_;
   LatencyModel latency_;
   bool subpixel_ = false;
   SimRepeatResult& res_;
+  RunRecorder& recorder_;
+  CorrectionRow row_;
   InFlight flight_;
   BinaryFrame pending_;        // the newest frame waiting for the matcher (event methods)
   GrayFrame pending_gray_;     // the same for the NCC baselines
@@ -221,7 +220,7 @@ Result<void> check_repeat_options(const SimRepeatOptions& options) {
   return {};
 }
 
-Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const SimRepeatOptions& options,
+Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const SimRepeatOptions& options, const fs::path& out,
                                    const RunProgress& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
   if (auto ok = validate(config, "config"); !ok) return std::unexpected(ok.error());
@@ -274,7 +273,10 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   const TimeUs period = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / options.control_rate_hz)));
   const double dt_s = to_seconds(period);
 
-  SteppedMatching matching(pipe, options.latency, frame_size, uses_events(method) && config.match.subpixel, res);
+  auto recorder_made = RunRecorder::make(out, m.truth);
+  if (!recorder_made) return std::unexpected(recorder_made.error());
+  RunRecorder& recorder = *recorder_made;
+  SteppedMatching matching(pipe, options.latency, frame_size, uses_events(method) && config.match.subpixel, res, recorder);
   if (auto ok = pipe.start(sim.odometry().T_odom_base, 0); !ok) return std::unexpected(ok.error());
 
   double next_report = 0.0;
@@ -282,7 +284,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   VelocityCommand cmd{};
   while (true) {
     const OdometrySample& o = sim.odometry();
-    if (observer.step({sim.now_us(), o, sim.truth(), sim.collided(), sim.collision_us(), cmd}, pipe, res)) break;
+    if (observer.step({sim.now_us(), o, sim.truth(), sim.collided(), sim.collision_us(), cmd}, pipe, recorder, res)) break;
 
     // The command for the next period.
     cmd = pipe.command(o, sim.now_us(), dt_s);
@@ -332,13 +334,11 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   res.start_node = pipe.start_node() ? static_cast<std::int64_t>(*pipe.start_node()) : -1;
   res.localisation = pipe.localisation();
 
-  if (auto ok = evaluate(m, observer.outcome(), matching.corrections, matching.latencies_us, res); !ok)
-    return std::unexpected(ok.error());
+  if (auto ok = recorder.finish(observer.outcome(), matching.corrections, res); !ok) return std::unexpected(ok.error());
   res.duration_s = to_seconds(sim.now_us());
   observer.summarise(res);
-  res.best_rho_p50 = percentile_nearest_rank(matching.best_rhos, 50.0);
-  res.best_score_p50 = percentile_nearest_rank(matching.best_scores, 50.0);
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (auto ok = write_result_json(res, out); !ok) return std::unexpected(ok.error());
   if (progress) progress(1.0);
   return res;
 }
@@ -378,33 +378,8 @@ std::string result_json(const SimRepeatResult& r) {
   return j.dump(2) + "\n";
 }
 
-Result<void> write_repeat_outputs(const SimRepeatResult& r, const fs::path& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) return fail(ErrorCode::io, dir.string() + ": cannot create directory: " + ec.message());
-  std::string traj =
-      "t_us,odom_x_m,odom_y_m,odom_yaw_rad,gt_x_m,gt_y_m,gt_yaw_rad,goal,goal_x_m,goal_y_m,goal_yaw_rad,nearest_node,"
-      "v_cmd_mps,w_cmd_radps\n";
-  for (const auto& t : r.trajectory)
-    traj += fmt::format("{},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{},{:.5f},{:.5f},{:.5f},{},{:.4f},{:.4f}\n", t.t_us,
-                        t.odom.x_m, t.odom.y_m, t.odom.yaw_rad, t.truth.x_m, t.truth.y_m, t.truth.yaw_rad, t.goal,
-                        t.goal_odom.x_m, t.goal_odom.y_m, t.goal_odom.yaw_rad, t.nearest, t.v_mps, t.w_radps);
-  std::string corr =
-      "frame_t_us,t_us,latency_us,goal,applied,u,best_node,best_score,dtheta_rad,drho,rotation_rad,shift_m,candidates\n";
-  for (const auto& c : r.corrections) {
-    const Correction& k = c.correction;
-    corr += fmt::format("{},{},{:.1f},{},{},{:.4f},{},{:.4f},{:.5f},{:.4f},{:.6f},{:.6f},", c.frame_us, c.t_us, c.latency_us,
-                        c.goal, k.applied ? 1 : 0, k.u, k.best_node, k.best_score, k.dtheta_rad, k.drho, k.rotation_rad,
-                        k.shift_m);
-    for (std::size_t i = 0; i < c.candidates.size(); ++i)
-      corr += fmt::format("{}{}:{:g}:{:.4f}:{:.6g}", i ? ";" : "", c.candidates[i].node, c.candidates[i].offset,
-                          c.candidates[i].score, c.candidates[i].rho);
-    corr += "\n";
-  }
-  for (auto ok : {detail::write_text_atomic(dir / "trajectory.csv", traj), detail::write_text_atomic(dir / "corrections.csv", corr),
-                  detail::write_text_atomic(dir / "result.json", result_json(r))})
-    if (!ok) return ok;
-  return {};
+Result<void> write_result_json(const SimRepeatResult& r, const fs::path& dir) {
+  return detail::write_text_atomic(dir / "result.json", result_json(r));
 }
 
 }  // namespace evtr::app

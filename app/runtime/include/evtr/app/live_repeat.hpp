@@ -6,6 +6,7 @@
 /// The pipeline (RepeatPipeline) and the observer (RepeatObserver) are the stepped driver's.
 
 #include <atomic>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -41,9 +42,11 @@ Result<void> check(const LiveRepeatOptions& options);
 /// other two threads, which it joins before returning); post() and snapshot() from any thread.
 class LiveRepeat {
  public:
-  /// A repeat of `map` on the simulator, timed by `clock` (steady live, manual in tests).
+  /// A repeat of `map` on the simulator, timed by `clock` (steady live, manual in tests). The
+  /// run directory `out` (created) gets trajectory.csv and corrections.csv streamed while the
+  /// run goes, and result.json when run() returns; the plots are the caller's.
   static Result<std::unique_ptr<LiveRepeat>> make(const SimMap& map, const Config& config, const LiveRepeatOptions& options,
-                                                  const Clock& clock);
+                                                  const std::filesystem::path& out, const Clock& clock);
   ~LiveRepeat();
   LiveRepeat(const LiveRepeat&) = delete;
   LiveRepeat& operator=(const LiveRepeat&) = delete;

@@ -1,6 +1,7 @@
 #pragma once
 /// The ground-truth observer of a simulated repeat (DESIGN.md section 4): outside the pipeline,
-/// it records every control step (trajectory.csv), the goal-index error, and ends the run on
+/// it records every control step (trajectory.csv, through the RunRecorder), the goal-index
+/// error, and ends the run on
 /// collision, off_route, the pipeline's end states and the time budget. The stepped and the live
 /// drivers use the same one, so a run ends by the same rules whichever drives it.
 
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "evtr/app/repeat_pipeline.hpp"
+#include "evtr/app/run_recorder.hpp"
 #include "evtr/app/sim_runs.hpp"
 #include "evtr/metrics/nearest.hpp"
 
@@ -47,9 +49,9 @@ class RepeatObserver {
   /// For a map, with the off-route bound (0: none) and the time budget.
   static Result<RepeatObserver> make(const SimMap& map, double off_route_m, double budget_s);
 
-  /// Records a step into `res.trajectory` and checks whether the run ends here; true when it
-  /// does (outcome() and res.detail say why).
-  bool step(const ObservedStep& s, const RepeatPipeline& pipe, SimRepeatResult& res);
+  /// Records a step (a trajectory row, into `recorder`) and checks whether the run ends here;
+  /// true when it does (outcome() and res.detail say why).
+  bool step(const ObservedStep& s, const RepeatPipeline& pipe, RunRecorder& recorder, SimRepeatResult& res);
   /// Global localisation (re)started the repeat: the node tracker searches the whole route again.
   void on_localised() { tracker_.reset(); }
   /// The run ends now for a reason of the driver's (refused start, aborted): sets the outcome.
@@ -74,9 +76,5 @@ class RepeatObserver {
 /// The default time budget of a repeat: three times the nominal drive and turn time, plus a
 /// minute (or max_duration_s when it is set).
 double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps);
-
-/// Turns a finished run's trajectory into res.evaluation (XTE against the teach, the summary).
-Result<void> evaluate(const SimMap& map, const RunOutcome& outcome, std::int64_t corrections,
-                      const std::vector<double>& latencies_us, SimRepeatResult& res);
 
 }  // namespace evtr::app

@@ -123,11 +123,15 @@ struct CorrectionRow {
   std::vector<CandidateRow> candidates;  ///< the window's matches
 };
 
-/// Everything a repeat run produced.
+/// Everything a repeat run produced. The rows themselves are in the run directory
+/// (trajectory.csv, corrections.csv: RunRecorder); what is kept here is bounded.
 struct SimRepeatResult {
-  RunEvaluation evaluation;              ///< result.json and the XTE series
-  std::vector<TrajectoryRow> trajectory; ///< per control step
-  std::vector<CorrectionRow> corrections;///< per applied correction
+  RunEvaluation evaluation;              ///< result.json, the XTE by distance and a decimated XTE series
+  /// Every k-th trajectory row (every row while fewer than 4096; k doubles as the run grows),
+  /// then the last: for plots.
+  std::vector<TrajectoryRow> trajectory_series;
+  /// The same for the applied corrections (without their candidates).
+  std::vector<CorrectionRow> correction_series;
   std::vector<TrackSample> teach_truth;  ///< the teach's ground truth (for plots)
   std::string method;                    ///< method name
   std::string world;                     ///< world name
@@ -167,12 +171,14 @@ struct SimMap {
 /// Loads a map made by sim_teach (errors name the file when it is not one).
 Result<SimMap> load_sim_map(const std::filesystem::path& dir);
 
-/// Repeats a simulated teach with one method.
+/// Repeats a simulated teach with one method. The run directory `out` (created) gets
+/// trajectory.csv and corrections.csv streamed while the run goes (RunRecorder), and result.json
+/// at the end; the plots are the caller's (write_run_plots).
 Result<SimRepeatResult> sim_repeat(const SimMap& map, const Config& config, const SimRepeatOptions& options,
-                                   const RunProgress& progress = {});
+                                   const std::filesystem::path& out, const RunProgress& progress = {});
 
-/// Writes result.json, trajectory.csv and corrections.csv into `dir` (created), atomically per file.
-Result<void> write_repeat_outputs(const SimRepeatResult& result, const std::filesystem::path& dir);
+/// Writes result.json into `dir`, atomically.
+Result<void> write_result_json(const SimRepeatResult& result, const std::filesystem::path& dir);
 
 /// result.json's text (the RunSummary fields first, then the run's context).
 std::string result_json(const SimRepeatResult& result);
