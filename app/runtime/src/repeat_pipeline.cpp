@@ -49,6 +49,21 @@ std::vector<std::uint32_t> every_node(std::size_t n) {
   return v;
 }
 
+// Arc length from each node to the next stop node (a turning node, or `end`) going round a
+// circular route, `closing_m` from the last node to node 0; far (1e9 m) when there is none.
+std::vector<double> circular_stops(std::span<const MapNode> nodes, double closing_m, std::optional<std::size_t> end) {
+  const std::size_t n = nodes.size();
+  std::vector<double> to(n, 1e9);
+  const auto stops = [&](std::size_t j) { return nodes[j].kind == NodeKind::turning || (end && j == *end); };
+  for (int pass = 0; pass < 2; ++pass)  // the second pass carries the distances across the closing step
+    for (std::size_t i = n; i-- > 0;) {
+      const std::size_t j = (i + 1) % n;
+      const double step = j == 0 ? closing_m : (nodes[j].T_odom_base.t() - nodes[i].T_odom_base.t()).norm();
+      to[i] = step + (stops(j) ? 0.0 : to[j]);
+    }
+  return to;
+}
+
 // The controller a method drives with: the baselines their own (Dall'Osto polar, Nourizadeh
 // SMC), event VT&R and odometry only control.controller.
 bool polar_for(RepeatMethod m, const Config& config) {
@@ -68,6 +83,10 @@ Result<void> check(const RepeatPipelineOptions& o, const Config& config) {
   if (!(o.localise_max_m >= o.localise_min_m)) return fail(ErrorCode::invalid_argument, "--localise-max: must be >= --localise-min");
   if (!(o.gray_localise_s > 0.0)) return fail(ErrorCode::invalid_argument, "gray_localise_s: must be > 0");
   if (!(o.gray_rate_hz > 0.0)) return fail(ErrorCode::invalid_argument, "gray_rate_hz: must be > 0");
+  if (o.laps < 1) return fail(ErrorCode::invalid_argument, "--laps: must be at least 1");
+  if (o.laps > 1 && !o.circular)
+    return fail(ErrorCode::invalid_argument, fmt::format("--laps {}: more than one lap needs a route that closes on itself", o.laps));
+  if (o.T_last_first && !o.circular) return fail(ErrorCode::invalid_argument, "T_last_first: a closing step needs a circular map");
   return {};
 }
 
@@ -78,6 +97,8 @@ Result<RepeatPipeline> RepeatPipeline::make(const TopometricMap& map, const Meth
   const LocaliserConfig lc = method_localiser(config, options, map.parameters.delta_d_m);
   auto localiser = Localiser::make(map.nodes, lc);
   if (!localiser) return std::unexpected(localiser.error());
+  if (options.T_last_first)
+    if (auto ok = localiser->set_closure(*options.T_last_first); !ok) return std::unexpected(ok.error());
   auto global = GlobalLocaliser::make(every_node(map.nodes.size()), map.nodes.size(), method_global(options, lc, true));
   if (!global) return std::unexpected(global.error());
   auto matcher = RepeatMatcher::make(map.parameters, frames, config, options.method, options.measure_plans);
@@ -97,6 +118,10 @@ Result<RepeatPipeline> RepeatPipeline::make(const TopometricMap& map, const Meth
   // faster than the teach overran the corners by the braking distance (v^2 / 2a: 0.33 m at
   // 1 m/s) and hit the wall after the turn.
   const std::size_t n = map.nodes.size();
+  if (options.circular) {
+    p.to_stop_m_ = circular_stops(p.localiser_.nodes(), p.closing_m(), std::nullopt);
+    return p;
+  }
   p.to_stop_m_.assign(n, 0.0);
   for (std::size_t i = n - 1; i-- > 0;) {
     const bool next_stops = map.nodes[i + 1].kind == NodeKind::turning || i + 1 == n - 1;
@@ -125,6 +150,9 @@ Result<void> RepeatPipeline::start(const Pose2& T_odom_base, TimeUs t_us) {
   reason_.clear();
   localisation_.clear();
   start_node_.reset();
+  laps_started_ = false;
+  reached_end_ = false;
+  if (last_lap_) set_last_lap(false);
   if (options_.method == RepeatMethod::odom || !options_.global_localisation) {
     if (auto ok = localiser_.start(0, T_odom_base, t_us); !ok) return ok;
     start_node_ = 0;
@@ -253,8 +281,58 @@ void RepeatPipeline::advance_passed(const Pose2& base) noexcept {
   follow_localiser();
 }
 
+double RepeatPipeline::closing_m() const noexcept {
+  const auto nodes = localiser_.nodes();
+  return options_.T_last_first ? options_.T_last_first->t().norm() : (nodes.front().T_odom_base.t() - nodes.back().T_odom_base.t()).norm();
+}
+
+void RepeatPipeline::set_last_lap(bool last) {
+  last_lap_ = last;
+  const auto n = static_cast<std::int64_t>(localiser_.nodes().size());
+  // The route ends at the node before the one the repeat started from.
+  const std::optional<std::size_t> end =
+      last ? std::optional<std::size_t>(static_cast<std::size_t>(((start_u_ - 1) % n + n) % n)) : std::nullopt;
+  (void)localiser_.set_end(end);  // a circular map and a node of it: it cannot fail
+  to_stop_m_ = circular_stops(localiser_.nodes(), closing_m(), end);
+}
+
+void RepeatPipeline::track_laps() {
+  if (localiser_.state() == LocaliserState::finished) reached_end_ = true;
+  if (!options_.circular || !start_node_) return;
+  const auto n = static_cast<std::int64_t>(localiser_.nodes().size());
+  const auto index = static_cast<std::int64_t>(localiser_.goal().index);
+  if (!laps_started_) {
+    laps_started_ = true;
+    start_u_ = static_cast<std::int64_t>(*start_node_);
+    goal_u_ = start_u_ + ((index - start_u_) % n + n) % n;
+  } else {
+    // The goal moves on a node at a time; a relocalisation may move it either way.
+    std::int64_t d = ((index - goal_u_) % n + n) % n;
+    if (d > n / 2) d -= n;
+    goal_u_ += d;
+  }
+  const bool last = goal_u_ >= start_u_ + static_cast<std::int64_t>(options_.laps - 1) * n;
+  if (last != last_lap_) set_last_lap(last);
+}
+
+std::uint32_t RepeatPipeline::laps_completed() const noexcept {
+  if (reached_end_) return options_.laps;
+  if (!options_.circular || !laps_started_) return 0;
+  const auto n = static_cast<std::int64_t>(localiser_.nodes().size());
+  return static_cast<std::uint32_t>(std::clamp<std::int64_t>((goal_u_ - start_u_) / n, 0, options_.laps - 1));
+}
+
+double RepeatPipeline::run_fraction() const noexcept {
+  const auto n = static_cast<double>(localiser_.nodes().size());
+  if (reached_end_) return 1.0;
+  if (!options_.circular) return start_node_ ? static_cast<double>(localiser_.goal().index) / n : 0.0;
+  if (!laps_started_) return 0.0;
+  return std::clamp(static_cast<double>(goal_u_ - start_u_) / (n * options_.laps), 0.0, 1.0);
+}
+
 void RepeatPipeline::follow_localiser() {
   if (mission_.state() != MissionState::repeating) return;
+  track_laps();
   switch (localiser_.state()) {
     case LocaliserState::lost:
       (void)mission_.handle(MissionEvent::lost);

@@ -40,6 +40,8 @@ struct RepeatPipelineOptions {
   std::optional<Pose2> T_base_camera; ///< camera on the base (default: repeat.camera_x_m, camera_y_m)
   double gray_rate_hz = 30.0;         ///< conventional camera rate (the baselines' per-image gains)
   bool circular = false;              ///< the route closes on itself: after the last node comes node 0
+  std::optional<Pose2> T_last_first;  ///< circular: the step from the last node to node 0 (route_closure; default: the odometry's)
+  std::uint32_t laps = 1;             ///< times round: more than one needs `circular`; the repeat ends after them
   bool measure_plans = true;          ///< FFTW plans by timing (false: bit-identical runs; MatchConfig)
 };
 
@@ -99,6 +101,11 @@ class RepeatPipeline {
   const GlobalFix& global_fix() const noexcept { return global_.last(); }
   /// The node the last (re)localisation started at.
   std::optional<std::size_t> start_node() const noexcept { return start_node_; }
+  /// Laps completed: times the robot reached the node before the one it started from (on an
+  /// open route, and for one lap: 1 once it reached the end, 0 before). docs/repeat.md, "Laps".
+  std::uint32_t laps_completed() const noexcept;
+  /// How far along the whole run (every lap) the goal is, 0..1.
+  double run_fraction() const noexcept;
   /// How the last global localisation decided ("best node 3 (...): started"); empty when none ran.
   const std::string& localisation() const noexcept { return localisation_; }
 
@@ -138,6 +145,9 @@ class RepeatPipeline {
   Result<void> begin_localising(std::vector<std::uint32_t> candidates, bool whole_route, const Pose2& T_odom_base,
                                 TimeUs t_us);
   void follow_localiser();
+  void track_laps();
+  void set_last_lap(bool last);
+  double closing_m() const noexcept;
 
   RepeatMatcher matcher_;
   Localiser localiser_;
@@ -149,6 +159,12 @@ class RepeatPipeline {
   double brake_mps2_ = 0.0;
   VelocityCommand last_cmd_{};     // the controller's last command (set_config keeps the ramp from it)
   std::vector<double> to_stop_m_;  // arc length from each node to the next stop node
+  // Laps (circular maps): the goal's index unwrapped over laps, and where the first localisation
+  // started; the end of the route is set once the goal is on the last lap.
+  bool laps_started_ = false;
+  bool reached_end_ = false;
+  bool last_lap_ = false;
+  std::int64_t start_u_ = 0, goal_u_ = 0;
   Mission mission_;
   bool refused_ = false;
   std::string reason_;
