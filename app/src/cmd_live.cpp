@@ -30,6 +30,7 @@ struct LiveRepeatCli {
   double speed = 0.0;
   double max_seconds = 0.0;
   double off_route_m = app::SimRepeatOptions{}.off_route_m;
+  long long laps = 1;
   bool no_global = false;
   bool no_plots = false;
   bool force = false;
@@ -67,11 +68,14 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   opt.run.max_duration_s = o.max_seconds;
   opt.run.global_localisation = !o.no_global;
   opt.run.off_route_m = o.off_route_m;
+  if (o.laps < 1 || o.laps > 1'000'000) return report({ErrorCode::invalid_argument, fmt::format("--laps {}: must be 1 to 1000000", o.laps)});
+  opt.run.laps = static_cast<std::uint32_t>(o.laps);
   opt.interrupt = &g_interrupted;
   if (auto ok = app::check(opt); !ok) return report(ok.error());
   auto map = app::load_sim_map(o.map);
   if (!map) return report(map.error());
   if (auto ok = check_devices(o, *map); !ok) return report(ok.error());
+  if (auto ok = app::check_repeat_options(opt.run, *map); !ok) return report(ok.error());
   std::error_code ec;
   if (fs::exists(o.out, ec) && !fs::is_empty(o.out, ec) && !o.force)
     return report({ErrorCode::invalid_argument, o.out + ": run directory exists and is not empty (use --force to replace it)"});
@@ -95,7 +99,7 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
              "{} corrections ({:.0f} Hz); match latency p50 {:.0f} us, p99 {:.0f} us; {} frames, {} skipped; {:.1f} s "
              "simulated in {:.1f} s\n",
              o.out, run->method, run->world, run->speed_mps, s.success ? "success" : "FAILED", run->detail,
-             100.0 * s.length_fraction, run->evaluation.teach_length_m, 100.0 * s.xte_mean_m, 100.0 * s.xte_std_m,
+             100.0 * s.length_fraction, run->laps * run->evaluation.teach_length_m, 100.0 * s.xte_mean_m, 100.0 * s.xte_std_m,
              100.0 * s.xte_max_m, s.corrections, s.correction_rate_hz, s.match_latency_us_p50, s.match_latency_us_p99,
              run->frames, run->skipped_frames, run->duration_s, run->wall_s);
   return s.success ? 0 : 3;
@@ -114,6 +118,8 @@ void register_live(CLI::App& app, Registry& registry) {
   cmd->add_option("--seed", o->seed, "Simulator seed (other odometry errors than the teach's)")->capture_default_str();
   cmd->add_option("--speed", o->speed, "Repeat speed, m/s (default: the teach's)")->check(CLI::Range(0.05, 2.5));
   cmd->add_option("--off-route-m", o->off_route_m, "Fail (off_route) this far from the taught path, metres (0: never)")
+      ->capture_default_str();
+  cmd->add_option("--laps", o->laps, "Times round a route that closes on itself (docs/repeat.md)")
       ->capture_default_str();
   cmd->add_flag("--no-global", o->no_global, "Start at node 0 without global localisation");
   cmd->add_option("--max-seconds", o->max_seconds, "Time budget in seconds (0: automatic)")->capture_default_str();

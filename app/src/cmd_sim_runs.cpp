@@ -68,6 +68,7 @@ struct RepeatCli {
   double max_seconds = 0.0;
   double odom_scale = 0.0;
   double off_route_m = app::SimRepeatOptions{}.off_route_m;
+  long long laps = 1;
   bool no_global = false;
   bool no_plots = false;
   bool force = false;
@@ -88,15 +89,18 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   if (o.fixed_latency_us > 0) opt.latency = {false, o.fixed_latency_us};
   if (o.odom_scale > 0) opt.odom_scale = o.odom_scale;
   opt.off_route_m = o.off_route_m;
+  if (o.laps < 1 || o.laps > 1'000'000) return report({ErrorCode::invalid_argument, fmt::format("--laps {}: must be 1 to 1000000", o.laps)});
+  opt.laps = static_cast<std::uint32_t>(o.laps);
   if (!o.start.empty()) {
     auto p = parse_pose(o.start);
     if (!p) return report({ErrorCode::invalid_argument, "--start" + p.error().message.substr(6)});
     opt.start = *p;
   }
   if (auto ok = app::check_repeat_options(opt); !ok) return report(ok.error());
-  if (auto ok = check_out_dir(o.out, o.force, "run directory"); !ok) return report(ok.error());
   auto map = app::load_sim_map(o.map);
   if (!map) return report(map.error());
+  if (auto ok = app::check_repeat_options(opt, *map); !ok) return report(ok.error());
+  if (auto ok = check_out_dir(o.out, o.force, "run directory"); !ok) return report(ok.error());
   Progress progress(fmt::format("sim repeat {} {}", map->world.name, o.method), 1000);
   auto run = app::sim_repeat(*map, *config, opt, o.out, [&](double f) { progress.update(static_cast<std::uint64_t>(f * 1000.0)); });
   progress.done();
@@ -107,7 +111,7 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   fmt::print("{}: {} on {} at {:.2f} m/s: {} ({}); {:.0f}% of {:.1f} m; XTE mean {:.1f} cm, std {:.1f}, max {:.1f}; "
              "{} corrections ({:.0f} Hz); match latency p50 {:.0f} us, p99 {:.0f} us; {:.1f} s simulated in {:.1f} s\n",
              o.out, run->method, run->world, run->speed_mps, s.success ? "success" : "FAILED",
-             run->detail, 100.0 * s.length_fraction, run->evaluation.teach_length_m, 100.0 * s.xte_mean_m,
+             run->detail, 100.0 * s.length_fraction, run->laps * run->evaluation.teach_length_m, 100.0 * s.xte_mean_m,
              100.0 * s.xte_std_m, 100.0 * s.xte_max_m, s.corrections, s.correction_rate_hz, s.match_latency_us_p50,
              s.match_latency_us_p99, run->duration_s, run->wall_s);
   return s.success ? 0 : 3;
@@ -140,6 +144,8 @@ void register_sim_runs(CLI::App& sim, Registry& registry) {
       ->check(CLI::Range(0.5, 2.0));
   repeat->add_option("--off-route-m", ro->off_route_m,
                      "Fail (off_route) once the robot is this far from the taught path, metres (0: never)")
+      ->capture_default_str();
+  repeat->add_option("--laps", ro->laps, "Times round a route that closes on itself (docs/repeat.md)")
       ->capture_default_str();
   repeat->add_flag("--no-global", ro->no_global, "Start at node 0 without global localisation");
   repeat->add_option("--max-seconds", ro->max_seconds, "Time budget in simulated seconds (0: automatic)")->capture_default_str();

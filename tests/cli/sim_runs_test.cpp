@@ -201,7 +201,26 @@ TEST_F(SimRunsCli, RepeatErrors) {
     SCOPED_TRACE("negative --off-route-m");
     expect_error(run_cli(repeat_args(d() / "e6", "--off-route-m -1")), "--off-route-m");
   }
-  for (const char* never : {"e1", "e2", "e3", "e5", "e6"}) EXPECT_FALSE(fs::exists(d() / never)) << never;
+  {
+    SCOPED_TRACE("--laps on a route that does not close");
+    const fs::path keep = d() / "laps-keep";
+    fs::create_directories(keep);
+    std::ofstream(keep / "keep.txt") << "mine\n";
+    const auto r = run_cli(repeat_args(keep, "--laps 2 --force"));
+    expect_error(r, "--laps 2: the route of ");
+    EXPECT_NE(r.err.find("does not close on itself: its last node is "), std::string::npos) << r.err;
+    EXPECT_EQ(slurp(keep / "keep.txt"), "mine\n");  // refused before --force replaced anything
+  }
+  {
+    SCOPED_TRACE("--laps 0");
+    expect_error(run_cli(repeat_args(d() / "e7", "--laps 0")), "--laps");
+  }
+  {
+    SCOPED_TRACE("live --laps on a route that does not close");
+    expect_error(run_cli("repeat --map " + q(map()) + " --source sim:smoke --laps 3 --out " + q(d() / "e8")),
+                 "--laps 3: the route of ");
+  }
+  for (const char* never : {"e1", "e2", "e3", "e5", "e6", "e7", "e8"}) EXPECT_FALSE(fs::exists(d() / never)) << never;
 }
 
 }  // namespace

@@ -164,13 +164,15 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
   const double speed = o.run.speed_mps > 0.0 ? o.run.speed_mps : m.teach_speed_mps;
   const sim::SimConfig sc = repeat_sim_config(o.run);  // odometry only: no camera
-  const RepeatPipelineOptions po = pipeline_options(o.run, speed, sc);
+  if (auto ok = check_repeat_options(o.run, m); !ok) return std::unexpected(ok.error());
+  const RepeatPipelineOptions po = pipeline_options(m, o.run, speed, sc);
   auto frames = load_method_frames(m.map, m.dir, o.run.method);
   if (!frames) return std::unexpected(frames.error());
   auto pipe = RepeatPipeline::make(m.map, *frames, config, po);
   if (!pipe) return std::unexpected(pipe.error());
-  auto observer = RepeatObserver::make(m, o.run.off_route_m,
-                                       repeat_budget_s(o.run.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed));
+  auto observer = RepeatObserver::make(
+      m, o.run.off_route_m, repeat_budget_s(o.run.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed, o.run.laps),
+      o.run.laps);
   if (!observer) return std::unexpected(observer.error());
   auto sim = sim::Simulator::make(m.world, sc, o.run.start.value_or(route->start));
   if (!sim) return std::unexpected(sim.error());
@@ -184,7 +186,7 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
     if (!made) return std::unexpected(made.error());
     framer.emplace(std::move(*made));
   }
-  auto recorder = RunRecorder::make(out, m.truth);
+  auto recorder = RunRecorder::make(out, m.truth, o.run.laps);
   if (!recorder) return std::unexpected(recorder.error());
   auto impl = std::make_unique<Impl>(m, config, o, clock, std::move(*pipe), std::move(*observer), std::move(*recorder),
                                      std::make_unique<sim::LiveSim>(std::move(*sim)), std::move(*framer));
@@ -360,6 +362,8 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   s->truth = truth.T_world_base;
   s->goal = pipe.start_node() ? static_cast<std::int64_t>(pipe.localiser().goal().index) : -1;
   s->nodes = map.map.nodes.size();
+  s->laps = options.run.laps;
+  s->laps_completed = pipe.laps_completed();
   s->command = sent;
   s->match = latest;
   s->event_rate_hz = event_rate.update(events.load(), t_us);
@@ -490,7 +494,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
       board_.publish(snap);
       if (m.options.on_snapshot) m.options.on_snapshot(*snap);
       if (progress && m.pipe.start_node()) {
-        const double frac = static_cast<double>(m.pipe.localiser().goal().index) / static_cast<double>(m.map.map.nodes.size());
+        const double frac = m.pipe.run_fraction();
         if (frac >= next_report) {
           progress(frac);
           next_report = frac + 0.01;

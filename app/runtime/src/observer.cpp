@@ -18,16 +18,25 @@ std::int64_t NodeTracker::nearest(const Eigen::Vector2d& p) {
       if (const double d = (nodes_[static_cast<std::size_t>(i)] - p).squaredNorm(); d < best) best = d, last_ = i;
     return last_;
   }
-  const std::int64_t lo = std::max<std::int64_t>(0, last_ - kWindow), hi = std::min<std::int64_t>(n - 1, last_ + kWindow);
   double best = 1e300;
   std::int64_t arg = last_;
+  if (circular_) {  // the window wraps: node 0 follows the last node
+    const std::int64_t half = std::min(kWindow, (n - 1) / 2);
+    for (std::int64_t off = -half; off <= half; ++off) {
+      const std::int64_t i = ((last_ + off) % n + n) % n;
+      if (const double d = (nodes_[static_cast<std::size_t>(i)] - p).squaredNorm(); d < best) best = d, arg = i;
+    }
+    last_ = arg;
+    return arg;
+  }
+  const std::int64_t lo = std::max<std::int64_t>(0, last_ - kWindow), hi = std::min<std::int64_t>(n - 1, last_ + kWindow);
   for (std::int64_t i = lo; i <= hi; ++i)
     if (const double d = (nodes_[static_cast<std::size_t>(i)] - p).squaredNorm(); d < best) best = d, arg = i;
   last_ = arg;
   return arg;
 }
 
-Result<RepeatObserver> RepeatObserver::make(const SimMap& m, double off_route_m, double budget_s) {
+Result<RepeatObserver> RepeatObserver::make(const SimMap& m, double off_route_m, double budget_s, std::uint32_t laps) {
   // The taught path (ground truth), for the off-route bound: a robot that wanders this far from
   // it, even in the open and even if it later comes back, would have needed an operator.
   auto teach_index = NearestPointIndex::make(positions(m.truth));
@@ -36,7 +45,8 @@ Result<RepeatObserver> RepeatObserver::make(const SimMap& m, double off_route_m,
   std::vector<Eigen::Vector2d> node_truth;
   node_truth.reserve(m.map.nodes.size());
   for (const MapNode& n : m.map.nodes) node_truth.push_back(position_at(m.truth, n.t_us));
-  return RepeatObserver(std::move(*teach_index), NodeTracker(std::move(node_truth)), off_route_m, budget_s);
+  const auto nodes = static_cast<std::int64_t>(node_truth.size());
+  return RepeatObserver(std::move(*teach_index), NodeTracker(std::move(node_truth), laps > 1), off_route_m, budget_s, laps, nodes);
 }
 
 bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, RunRecorder& recorder, SimRepeatResult& res) {
@@ -51,14 +61,21 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
     row.goal_odom = pipe.localiser().goal().T_odom_goal;
     row.nearest = tracker_.nearest(row.truth.t());
     if (pipe.repeating()) {
-      // The robot is on the segment from goal k-1 to goal k: k-1 is its current node.
-      const double err = std::fabs(static_cast<double>(row.goal - 1 - row.nearest));
+      // The robot is on the segment from goal k-1 to goal k: k-1 is its current node. Round a
+      // circular route the error is the shorter way (node n-1 is one before node 0).
+      std::int64_t diff = row.goal - 1 - row.nearest;
+      if (laps_ > 1) {
+        diff = ((diff % nodes_) + nodes_) % nodes_;
+        diff = std::min(diff, nodes_ - diff);
+      }
+      const double err = std::fabs(static_cast<double>(diff));
       goal_err_max_ = std::max(goal_err_max_, err);
       ++goal_err_n_;
       if (err <= 1.0) ++goal_err_ok_;
     }
   }
   recorder.trajectory(row);
+  laps_completed_ = pipe.laps_completed();
 
   if (s.collided) {
     outcome_.collided = true;
@@ -76,7 +93,7 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
   }
   if (pipe.state() == MissionState::finished) {
     outcome_.reached_end = true;
-    res.detail = "reached the end of the route";
+    res.detail = laps_ > 1 ? fmt::format("reached the end of the route after {} laps", laps_completed_) : "reached the end of the route";
     return true;
   }
   if (pipe.state() == MissionState::lost) {
@@ -96,13 +113,16 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
 void RepeatObserver::summarise(SimRepeatResult& res) const {
   res.goal_index_error_max = goal_err_max_;
   res.goal_index_within_one = goal_err_n_ > 0 ? static_cast<double>(goal_err_ok_) / static_cast<double>(goal_err_n_) : 0.0;
+  res.laps = laps_;
+  res.laps_completed = laps_completed_;
 }
 
-double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps) {
+double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps, std::uint32_t laps) {
   if (max_duration_s > 0) return max_duration_s;
   double turns = 0.0;
   for (const auto& st : route.steps) turns += st.is_turn ? std::fabs(st.turn_rad) : std::numbers::pi / 2;
-  return 3.0 * (route_len_m / speed_mps + turns / std::max(0.1, route.turn_radps)) + 60.0;
+  const double lap_s = route_len_m / speed_mps + turns / std::max(0.1, route.turn_radps);
+  return 3.0 * (laps == 1 ? lap_s : static_cast<double>(laps) * lap_s) + 60.0;
 }
 
 }  // namespace evtr::app

@@ -182,10 +182,17 @@ Result<SimMap> load_sim_map(const fs::path& dir) {
   if (!map) return std::unexpected(map.error());
   out.map = std::move(*map);
   if (!out.map.parameters.complete) return fail(ErrorCode::state, dir.string() + ": the teach did not finish (map.yaml complete: false)");
-  auto truth = read_track(dir / "groundtruth.csv");
+  auto truth = read_odometry(dir / "groundtruth.csv");
   if (!truth) return std::unexpected(truth.error());
   if (truth->size() < 2) return fail(ErrorCode::format, (dir / "groundtruth.csv").string() + ": fewer than two samples");
-  out.truth = std::move(*truth);
+  out.truth = to_track(*truth);
+  out.node_truth.reserve(out.map.nodes.size());
+  for (const MapNode& n : out.map.nodes) {
+    const auto pose = pose_at(*truth, n.t_us);
+    if (!pose)
+      return fail(ErrorCode::format, fmt::format("{}: does not cover node {} (t = {} us)", (dir / "groundtruth.csv").string(), n.id, n.t_us));
+    out.node_truth.push_back(*pose);
+  }
   return out;
 }
 
@@ -198,8 +205,18 @@ sim::SimConfig repeat_sim_config(const SimRepeatOptions& options) {
   return sc;
 }
 
-RepeatPipelineOptions pipeline_options(const SimRepeatOptions& options, double speed_mps, const sim::SimConfig& sc) {
+RepeatPipelineOptions pipeline_options(const SimMap& map, const SimRepeatOptions& options, double speed_mps,
+                                       const sim::SimConfig& sc) {
   RepeatPipelineOptions po;
+  // One lap is the route from its start to its end, as on an open route; more go round.
+  po.laps = options.laps;
+  if (options.laps > 1) {
+    const RouteClosure closure = map_closure(map);
+    if (closure.closed) {  // otherwise check() refuses the laps
+      po.circular = true;
+      po.T_last_first = closure.T_last_first;
+    }
+  }
   po.method = options.method;
   po.speed_mps = speed_mps;
   po.global_localisation = options.global_localisation;
@@ -217,6 +234,23 @@ RepeatPipelineOptions pipeline_options(const SimRepeatOptions& options, double s
 
 Result<void> check_repeat_options(const SimRepeatOptions& options) {
   if (!(options.off_route_m >= 0.0)) return fail(ErrorCode::invalid_argument, "--off-route-m: must be >= 0 (0 disables the bound)");
+  if (options.laps < 1) return fail(ErrorCode::invalid_argument, "--laps: must be at least 1");
+  return {};
+}
+
+RouteClosure map_closure(const SimMap& m) {
+  return route_closure(m.node_truth, m.map.parameters.delta_d_m, m.map.parameters.delta_alpha_rad);
+}
+
+Result<void> check_repeat_options(const SimRepeatOptions& options, const SimMap& m) {
+  if (auto ok = check_repeat_options(options); !ok) return ok;
+  if (options.laps > 1) {
+    const RouteClosure c = map_closure(m);
+    if (!c.closed)
+      return fail(ErrorCode::invalid_argument,
+                  fmt::format("--laps {}: the route of {} does not close on itself: {}; laps need a closed route (docs/repeat.md)",
+                              options.laps, m.dir.string(), c.why));
+  }
   return {};
 }
 
@@ -228,10 +262,10 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
   const RepeatMethod method = options.method;
   const double speed = options.speed_mps > 0.0 ? options.speed_mps : m.teach_speed_mps;
-  if (auto ok = check_repeat_options(options); !ok) return std::unexpected(ok.error());
+  if (auto ok = check_repeat_options(options, m); !ok) return std::unexpected(ok.error());
 
   const sim::SimConfig sc = repeat_sim_config(options);
-  const RepeatPipelineOptions po = pipeline_options(options, speed, sc);
+  const RepeatPipelineOptions po = pipeline_options(m, options, speed, sc);
   if (auto ok = check(po, config); !ok) return std::unexpected(ok.error());
   auto frames = load_method_frames(m.map, m.dir, method);
   if (!frames) return std::unexpected(frames.error());
@@ -265,15 +299,15 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   res.seed = options.seed;
   res.teach_truth = m.truth;
 
-  const double budget_s = repeat_budget_s(options.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed);
+  const double budget_s = repeat_budget_s(options.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed, options.laps);
   // The observer: ground truth, outside the pipeline.
-  auto observer_made = RepeatObserver::make(m, options.off_route_m, budget_s);
+  auto observer_made = RepeatObserver::make(m, options.off_route_m, budget_s, options.laps);
   if (!observer_made) return std::unexpected(observer_made.error());
   RepeatObserver& observer = *observer_made;
   const TimeUs period = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / options.control_rate_hz)));
   const double dt_s = to_seconds(period);
 
-  auto recorder_made = RunRecorder::make(out, m.truth);
+  auto recorder_made = RunRecorder::make(out, m.truth, options.laps);
   if (!recorder_made) return std::unexpected(recorder_made.error());
   RunRecorder& recorder = *recorder_made;
   SteppedMatching matching(pipe, options.latency, frame_size, uses_events(method) && config.match.subpixel, res, recorder);
@@ -324,7 +358,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
       pipe.advance(cur.T_odom_base);
     }
     if (progress && pipe.start_node()) {
-      const double frac = static_cast<double>(pipe.localiser().goal().index) / static_cast<double>(m.map.nodes.size());
+      const double frac = pipe.run_fraction();
       if (frac >= next_report) {
         progress(frac);
         next_report = frac + 0.01;
@@ -375,6 +409,8 @@ std::string result_json(const SimRepeatResult& r) {
   j["goal_index_within_one"] = r.goal_index_within_one;
   j["best_rho_p50"] = r.best_rho_p50;
   j["best_score_p50"] = r.best_score_p50;
+  j["laps"] = r.laps;
+  j["laps_completed"] = r.laps_completed;
   return j.dump(2) + "\n";
 }
 

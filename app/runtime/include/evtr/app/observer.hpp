@@ -20,16 +20,20 @@ namespace evtr::app {
 /// close to themselves must not jump to another stretch).
 class NodeTracker {
  public:
-  /// Over the teach nodes' ground-truth positions.
-  explicit NodeTracker(std::vector<Eigen::Vector2d> nodes) : nodes_(std::move(nodes)) {}
+  /// Over the teach nodes' ground-truth positions; on a circular route the window around the
+  /// last answer wraps from the last node to node 0.
+  explicit NodeTracker(std::vector<Eigen::Vector2d> nodes, bool circular = false)
+      : nodes_(std::move(nodes)), circular_(circular) {}
   /// The nearest node (the whole route on the first query, a window around the last after).
   std::int64_t nearest(const Eigen::Vector2d& p);
+  /// Nodes searched on either side of the last answer.
+  static constexpr std::int64_t kWindow = 25;
   /// Searches the whole route again at the next query (after a relocalisation).
   void reset() { last_ = -1; }
 
  private:
-  static constexpr std::int64_t kWindow = 25;
   std::vector<Eigen::Vector2d> nodes_;
+  bool circular_ = false;
   std::int64_t last_ = -1;
 };
 
@@ -46,8 +50,9 @@ struct ObservedStep {
 /// The observer. Single-threaded: owned by the driver's control loop.
 class RepeatObserver {
  public:
-  /// For a map, with the off-route bound (0: none) and the time budget.
-  static Result<RepeatObserver> make(const SimMap& map, double off_route_m, double budget_s);
+  /// For a map, with the off-route bound (0: none) and the time budget, repeated `laps` times
+  /// (more than one: a circular route, whose node tracking and goal-index error wrap).
+  static Result<RepeatObserver> make(const SimMap& map, double off_route_m, double budget_s, std::uint32_t laps = 1);
 
   /// Records a step (a trajectory row, into `recorder`) and checks whether the run ends here;
   /// true when it does (outcome() and res.detail say why).
@@ -58,23 +63,29 @@ class RepeatObserver {
   void end(const RunOutcome& outcome) { outcome_ = outcome; }
   /// How the run ended.
   const RunOutcome& outcome() const noexcept { return outcome_; }
-  /// Fills res's goal-index error figures.
+  /// Fills res's goal-index error figures and the laps completed.
   void summarise(SimRepeatResult& res) const;
 
  private:
-  RepeatObserver(NearestPointIndex teach_index, NodeTracker tracker, double off_route_m, double budget_s)
-      : teach_index_(std::move(teach_index)), tracker_(std::move(tracker)), off_route_m_(off_route_m), budget_s_(budget_s) {}
+  RepeatObserver(NearestPointIndex teach_index, NodeTracker tracker, double off_route_m, double budget_s, std::uint32_t laps,
+                 std::int64_t nodes)
+      : teach_index_(std::move(teach_index)), tracker_(std::move(tracker)), off_route_m_(off_route_m), budget_s_(budget_s),
+        laps_(laps), nodes_(nodes) {}
   NearestPointIndex teach_index_;
   NodeTracker tracker_;
   double off_route_m_ = 1.0;
   double budget_s_ = 0.0;
+  std::uint32_t laps_ = 1;
+  std::int64_t nodes_ = 0;
+  std::uint32_t laps_completed_ = 0;
   RunOutcome outcome_;
   double goal_err_max_ = 0.0;
   std::uint64_t goal_err_n_ = 0, goal_err_ok_ = 0;
 };
 
-/// The default time budget of a repeat: three times the nominal drive and turn time, plus a
-/// minute (or max_duration_s when it is set).
-double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps);
+/// The default time budget of a repeat: three times the nominal drive and turn time of `laps`
+/// laps, plus a minute (or max_duration_s when it is set).
+double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps,
+                       std::uint32_t laps = 1);
 
 }  // namespace evtr::app

@@ -20,6 +20,7 @@
 #include "evtr/hw/sim/simulator.hpp"
 #include "evtr/hw/sim/world.hpp"
 #include "evtr/map/map_store.hpp"
+#include "evtr/map/route_closure.hpp"
 #include "evtr/metrics/summary.hpp"
 #include "evtr/repeat/localiser.hpp"
 
@@ -80,18 +81,29 @@ struct SimRepeatOptions {
   double global_margin = 0.02;     ///< the best hypothesis must beat every one more than 3 nodes away by this mean score
   std::optional<double> odom_scale;  ///< overrides sim::RobotConfig::odom_scale (odometry scale error; default 1)
   double off_route_m = 1.0;        ///< fail ("off_route") once the robot is this far from the taught path (0: never)
+  std::uint32_t laps = 1;          ///< times round the route (more than one: a map whose route closes, map_closure())
 };
 
 /// The simulator configuration of a repeat with these options (seed, cameras the method needs,
 /// odometry scale error).
 sim::SimConfig repeat_sim_config(const SimRepeatOptions& options);
 
-/// The repeat pipeline's options for a simulated repeat at speed_mps (camera mount and rates from
-/// the simulator's configuration `sc`).
-RepeatPipelineOptions pipeline_options(const SimRepeatOptions& options, double speed_mps, const sim::SimConfig& sc);
+struct SimMap;
+
+/// The repeat pipeline's options for a simulated repeat of `map` at speed_mps (camera mount and
+/// rates from the simulator's configuration `sc`; for laps, the map's closing step).
+RepeatPipelineOptions pipeline_options(const SimMap& map, const SimRepeatOptions& options, double speed_mps,
+                                       const sim::SimConfig& sc);
 
 /// Errors for options sim_repeat() cannot run with (named by their command-line flags).
 Result<void> check_repeat_options(const SimRepeatOptions& options);
+
+/// Whether the map's route closes on itself: route_closure() on the ground truth at its nodes
+/// (the teach's odometry drifts around a loop: 1.7 m over indoor-1's 65 m).
+RouteClosure map_closure(const SimMap& map);
+
+/// Errors for options `map` cannot be repeated with: --laps above 1 on a route that does not close.
+Result<void> check_repeat_options(const SimRepeatOptions& options, const SimMap& map);
 
 /// One row of trajectory.csv.
 struct TrajectoryRow {
@@ -155,6 +167,8 @@ struct SimRepeatResult {
   /// the NCC baselines both are the NCC.
   double best_rho_p50 = 0.0;
   double best_score_p50 = 0.0;           ///< see best_rho_p50
+  std::uint32_t laps = 1;                ///< laps asked for (--laps)
+  std::uint32_t laps_completed = 0;      ///< laps completed (RepeatPipeline::laps_completed)
 };
 
 /// A taught map with what the simulator needs to repeat it.
@@ -166,6 +180,7 @@ struct SimMap {
   double teach_speed_mps = 0.0;        ///< teach speed (route speed when 0 was asked)
   std::uint64_t teach_seed = 1;        ///< teach seed
   std::vector<TrackSample> truth;      ///< groundtruth.csv
+  std::vector<Pose2> node_truth;       ///< the ground-truth pose at each node's time (groundtruth.csv)
 };
 
 /// Loads a map made by sim_teach (errors name the file when it is not one).

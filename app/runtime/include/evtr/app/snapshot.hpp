@@ -48,6 +48,8 @@ struct RuntimeSnapshot {
   std::optional<Pose2> truth;            ///< ground truth (simulator only)
   std::int64_t goal = -1;                ///< goal node (-1 before the start)
   std::size_t nodes = 0;                 ///< map nodes
+  std::uint32_t laps = 1;                ///< laps asked for
+  std::uint32_t laps_completed = 0;      ///< laps completed so far
   VelocityCommand command;               ///< the command sent to the base
   std::optional<MatchSnapshot> match;    ///< the latest applied match
   double event_rate_hz = 0.0;            ///< camera events per second (recent)
