@@ -4,12 +4,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <stdlib.h>
 
 #include "commands.hpp"
 #include "sim_common.hpp"
@@ -97,7 +99,17 @@ int run_bench_live(const BenchLiveOptions& o, const GlobalOptions& global) {
     auto dev = app::make_file_devices(spec->dir, {o.realtime, config->open_options()});
     if (!dev) return report(dev.error());
     app::SteadyClock clock;
-    auto live = app::LiveRepeat::make(*map, *config, opt, clock, std::move(*dev));
+    // The run's outputs go to a scratch directory, removed after the pass.
+    std::string scratch = (std::filesystem::temp_directory_path() / "evtr-bench-live-XXXXXX").string();
+    if (::mkdtemp(scratch.data()) == nullptr) return report({ErrorCode::io, "bench live: cannot make a scratch directory"});
+    struct Remove {
+      std::filesystem::path p;
+      ~Remove() {
+        std::error_code ec;
+        std::filesystem::remove_all(p, ec);
+      }
+    } remove{scratch};
+    auto live = app::LiveRepeat::make(*map, *config, opt, std::filesystem::path(scratch) / "run", clock, std::move(*dev));
     if (!live) return report(live.error());
     auto run = (*live)->run();
     if (!run) return report(run.error());

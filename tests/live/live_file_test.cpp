@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "built_once.hpp"
+#include "temp_dir.hpp"
 #include "evtr/app/devices.hpp"
 #include "evtr/app/live_repeat.hpp"
 #include "evtr/app/logs.hpp"
@@ -164,7 +165,8 @@ TEST_F(LiveFile, RepeatsARecordingAsFastAsItGoes) {
   auto dev = make_file_devices(dir_ / "rec", {});
   ASSERT_TRUE(dev) << dev.error().message;
   LiveRepeatOptions o;
-  auto live = LiveRepeat::make(*map_, Config{}, o, clock, std::move(*dev));
+  test::TempDir out;
+  auto live = LiveRepeat::make(*map_, Config{}, o, out.path(), clock, std::move(*dev));
   ASSERT_TRUE(live) << live.error().message;
   auto run = (*live)->run();
   ASSERT_TRUE(run) << run.error().message;
@@ -181,8 +183,8 @@ TEST_F(LiveFile, RepeatsARecordingAsFastAsItGoes) {
   // The commands were recorded (trajectory.csv), not driven: the recording's odometry is the pose.
   auto log = read_odometry(dir_ / "rec" / "odometry.csv");
   ASSERT_TRUE(log);
-  ASSERT_FALSE(run->trajectory.empty());
-  const TrajectoryRow& r = run->trajectory[run->trajectory.size() / 2];
+  ASSERT_FALSE(run->trajectory_series.empty());
+  const TrajectoryRow& r = run->trajectory_series[run->trajectory_series.size() / 2];
   const auto p = pose_at(*log, r.t_us);
   ASSERT_TRUE(p);
   EXPECT_NEAR(r.odom.x_m, p->x_m, 1e-9);
@@ -195,7 +197,8 @@ TEST_F(LiveFile, ARealtimeReplayFollowsTheClock) {
   auto dev = make_file_devices(dir_ / "rec", {.realtime = true, .open = {}});
   ASSERT_TRUE(dev) << dev.error().message;
   const TimeUs t0 = (*dev)->now_us();
-  auto live = LiveRepeat::make(*map_, Config{}, LiveRepeatOptions{}, clock, std::move(*dev));
+  test::TempDir out;
+  auto live = LiveRepeat::make(*map_, Config{}, LiveRepeatOptions{}, out.path(), clock, std::move(*dev));
   ASSERT_TRUE(live) << live.error().message;
   Result<SimRepeatResult> run = fail(ErrorCode::state, "not run");
   std::atomic<bool> done{false};

@@ -22,6 +22,7 @@
 #include "evtr/app/histogram.hpp"
 #include "evtr/app/observer.hpp"
 #include "evtr/app/repeat_pipeline.hpp"
+#include "evtr/app/run_recorder.hpp"
 #include "evtr/common/log.hpp"
 #include "evtr/control/velocity_limits.hpp"
 #include "evtr/frames/binning.hpp"
@@ -73,8 +74,8 @@ Result<void> check(const LiveRepeatOptions& o) {
 
 struct LiveRepeat::Impl {
   Impl(const SimMap& m, const Config& c, const LiveRepeatOptions& o, const Clock& k, RepeatPipeline p, RepeatObserver obs,
-       std::unique_ptr<Devices> d, std::optional<MapFramer> f)
-      : map(m), config(c), options(o), clock(k), pipe(std::move(p)), observer(std::move(obs)), dev(std::move(d)),
+       RunRecorder r, std::unique_ptr<Devices> d, std::optional<MapFramer> f)
+      : map(m), config(c), options(o), clock(k), pipe(std::move(p)), observer(std::move(obs)), recorder(std::move(r)), dev(std::move(d)),
         framer(std::move(f)),
         frames("frames", FramePacket{BinaryFrame{m.map.parameters.frame.width, m.map.parameters.frame.height,
                                                  std::vector<std::uint8_t>(static_cast<std::size_t>(m.map.parameters.frame.width) *
@@ -94,13 +95,14 @@ struct LiveRepeat::Impl {
   LiveRepeatOptions options;
   const Clock& clock;
 
-  std::mutex pipe_mutex;  // guards pipe, observer, res, latest, latencies, log, failure
+  std::mutex pipe_mutex;  // guards pipe, observer, recorder, res, latest, latencies, correction_row, log, failure
   RepeatPipeline pipe;
   RepeatObserver observer;
+  RunRecorder recorder;  // the run's rows and statistics, streamed into the run directory
   SimRepeatResult res;
   std::optional<MatchSnapshot> latest;
   LatencyWindow latencies;
-  std::vector<double> all_latencies_us, best_rhos, best_scores;
+  CorrectionRow correction_row;  // reused: its candidates keep their capacity
   std::int64_t corrections = 0;
   std::deque<LogLine> log;
   std::optional<Error> failure;
@@ -141,14 +143,15 @@ Result<std::unique_ptr<SimDevices>> repeat_sim_devices(const SimMap& m, const Li
 }
 
 Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Config& config, const LiveRepeatOptions& o,
-                                                     const Clock& clock) {
+                                                     const std::filesystem::path& out, const Clock& clock) {
   auto dev = repeat_sim_devices(m, o);
   if (!dev) return std::unexpected(dev.error());
-  return make(m, config, o, clock, std::move(*dev));
+  return make(m, config, o, out, clock, std::move(*dev));
 }
 
 Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Config& config, const LiveRepeatOptions& o,
-                                                     const Clock& clock, std::unique_ptr<Devices> dev) {
+                                                     const std::filesystem::path& out, const Clock& clock,
+                                                     std::unique_ptr<Devices> dev) {
   if (auto ok = check(o); !ok) return std::unexpected(ok.error());
   if (uses_gray(o.run.method))
     return fail(ErrorCode::unsupported, fmt::format("--method {}: the live driver frames events only (the NCC baselines run in `evtr sim repeat`)",
@@ -157,13 +160,15 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
   const double speed = o.run.speed_mps > 0.0 ? o.run.speed_mps : m.teach_speed_mps;
   const sim::SimConfig sc = repeat_sim_config(o.run);  // odometry only: no camera
-  const RepeatPipelineOptions po = pipeline_options(o.run, speed, sc);
+  if (auto ok = check_repeat_options(o.run, m); !ok) return std::unexpected(ok.error());
+  const RepeatPipelineOptions po = pipeline_options(m, o.run, speed, sc);
   auto frames = load_method_frames(m.map, m.dir, o.run.method);
   if (!frames) return std::unexpected(frames.error());
   auto pipe = RepeatPipeline::make(m.map, *frames, config, po);
   if (!pipe) return std::unexpected(pipe.error());
-  auto observer = RepeatObserver::make(m, o.run.off_route_m,
-                                       repeat_budget_s(o.run.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed));
+  auto observer = RepeatObserver::make(
+      m, o.run.off_route_m, repeat_budget_s(o.run.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed, o.run.laps),
+      o.run.laps);
   if (!observer) return std::unexpected(observer.error());
   if (dev == nullptr) return fail(ErrorCode::invalid_argument, "live repeat: no devices");
   if (!dev->truth())
@@ -182,7 +187,9 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
     if (!made) return std::unexpected(made.error());
     framer.emplace(std::move(*made));
   }
-  auto impl = std::make_unique<Impl>(m, config, o, clock, std::move(*pipe), std::move(*observer),
+  auto recorder = RunRecorder::make(out, m.truth, o.run.laps);
+  if (!recorder) return std::unexpected(recorder.error());
+  auto impl = std::make_unique<Impl>(m, config, o, clock, std::move(*pipe), std::move(*observer), std::move(*recorder),
                                      std::move(dev), std::move(framer));
   impl->res.method = method_name(o.run.method);
   impl->res.world = m.world.name;
@@ -290,14 +297,9 @@ void LiveRepeat::Impl::matcher_loop() {
       continue;
     }
     ++res.matches;
-    if (!matches.empty()) {  // the frame statistics of result.json
-      const auto best = std::max_element(matches.begin(), matches.end(),
-                                         [](const CandidateMatch& x, const CandidateMatch& y) { return x.score < y.score; });
-      best_rhos.push_back(best->rho);
-      best_scores.push_back(best->score);
-    }
+    recorder.best(matches);  // the frame statistics of result.json
     latencies.add(took_us);
-    all_latencies_us.push_back(took_us);
+    recorder.latency(took_us);
     last_match_us.store(t_c);
     const AppliedMatch a = pipe.apply(window, matches, odom ? odom->T_odom_base : pkt.pose, t_c);
     if (!a.used) continue;
@@ -309,11 +311,17 @@ void LiveRepeat::Impl::matcher_loop() {
     ++corrections;
     frame_to_correction.add(static_cast<double>(clock.now_us() - pkt.made_clock_us));
     last_correction_us.store(t_c);
-    CorrectionRow row{pkt.t_us, t_c, took_us, a.goal, a.correction, {}};
+    CorrectionRow& row = correction_row;
+    row.frame_us = pkt.t_us;
+    row.t_us = t_c;
+    row.latency_us = took_us;
+    row.goal = a.goal;
+    row.correction = a.correction;
+    row.candidates.clear();
     for (std::size_t i = 0; i < a.window.size(); ++i)
       row.candidates.push_back({a.window[i], subpixel_offsets ? a.matches[i].offset_subpx : a.matches[i].offset_px * 1.0,
                                 a.matches[i].score, a.matches[i].rho});
-    res.corrections.push_back(std::move(row));
+    recorder.correction(row);
   }
 }
 
@@ -363,6 +371,8 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   if (truth) s->truth = truth->T_world_base;
   s->goal = pipe.start_node() ? static_cast<std::int64_t>(pipe.localiser().goal().index) : -1;
   s->nodes = map.map.nodes.size();
+  s->laps = options.run.laps;
+  s->laps_completed = pipe.laps_completed();
   s->command = sent;
   s->match = latest;
   s->event_rate_hz = event_rate.update(events.load(), t_us);
@@ -431,7 +441,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
         m.warn(t, "fault: " + fault);
       }
       while (auto c = m.commands.pop(std::chrono::microseconds(0))) m.handle(*c, t, odom->T_odom_base);
-      ended = m.observer.step({t, *odom, truth->T_world_base, truth->collided, truth->collision_us, m.sent}, m.pipe, m.res);
+      ended = m.observer.step({t, *odom, truth->T_world_base, truth->collided, truth->collision_us, m.sent}, m.pipe, m.recorder, m.res);
       if (!ended && out_of_data) {  // the recording is over before the route: "incomplete"
         m.observer.end({});
         m.res.detail = fmt::format("the recording ended at t = {:.1f} s", to_seconds(m.dev->now_us()));
@@ -496,7 +506,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
       board_.publish(snap);
       if (m.options.on_snapshot) m.options.on_snapshot(*snap);
       if (progress && m.pipe.start_node()) {
-        const double frac = static_cast<double>(m.pipe.localiser().goal().index) / static_cast<double>(m.map.map.nodes.size());
+        const double frac = m.pipe.run_fraction();
         if (frac >= next_report) {
           progress(frac);
           next_report = frac + 0.01;
@@ -515,14 +525,12 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   m.res.localisation = m.pipe.localisation();
   m.res.frames = m.frames_made.load();
   m.res.skipped_frames = m.frames.stats().dropped;
-  if (auto ok = evaluate(m.map, m.observer.outcome(), m.corrections, m.all_latencies_us, m.res); !ok)
-    return std::unexpected(ok.error());
+  if (auto ok = m.recorder.finish(m.observer.outcome(), m.corrections, m.res); !ok) return std::unexpected(ok.error());
   m.res.duration_s = to_seconds(m.dev->now_us() - m.sim0_us);
   m.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  m.res.best_rho_p50 = percentile_nearest_rank(m.best_rhos, 50.0);
-  m.res.best_score_p50 = percentile_nearest_rank(m.best_scores, 50.0);
   m.observer.summarise(m.res);
   m.res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (auto ok = write_result_json(m.res, m.recorder.dir()); !ok) return std::unexpected(ok.error());
   if (progress) progress(1.0);
   return std::move(m.res);
 }

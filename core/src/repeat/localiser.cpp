@@ -79,6 +79,24 @@ Result<void> Localiser::set_config(const LocaliserConfig& c) {
   return {};
 }
 
+Result<void> Localiser::set_closure(const Pose2& T_last_first) {
+  if (!config_.circular) return fail(ErrorCode::invalid_argument, "localiser: a closing step needs a circular map");
+  closure_ = T_last_first;
+  closing_m_ = T_last_first.t().norm();
+  return {};
+}
+
+Result<void> Localiser::set_end(std::optional<std::size_t> node) {
+  if (!config_.circular) return fail(ErrorCode::invalid_argument, "localiser: an end node needs a circular map (an open route ends at its last node)");
+  if (node && *node >= nodes_.size())
+    return fail(ErrorCode::invalid_argument, fmt::format("localiser: end node {} is not in the map ({} nodes)", *node, nodes_.size()));
+  end_ = node;
+  // The goal being driven to may have become the end (or stopped being it).
+  std::size_t next = 0;
+  goal_.stop = nodes_[goal_.index].kind == NodeKind::turning || !next_index(goal_.index, next);
+  return {};
+}
+
 double Localiser::progress(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) noexcept {
   const Eigen::Vector2d ab = b - a;
   const double len2 = ab.squaredNorm();
@@ -143,6 +161,7 @@ bool Localiser::peak_offset(std::span<const double> offsets, std::span<const Can
 }
 
 bool Localiser::next_index(std::size_t k, std::size_t& next) const noexcept {
+  if (end_ && k == *end_) return false;
   if (k + 1 < nodes_.size()) {
     next = k + 1;
     return true;
@@ -223,7 +242,8 @@ void Localiser::start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us
     state_ = LocaliserState::finished;
     return;
   }
-  goal_.T_odom_goal = prev_goal_ * (nodes_[node].T_odom_base.inverse() * nodes_[k].T_odom_base);
+  if (closes(node, k)) goal_.T_odom_goal = prev_goal_ * *closure_;
+  else goal_.T_odom_goal = prev_goal_ * (nodes_[node].T_odom_base.inverse() * nodes_[k].T_odom_base);
   set_goal(k);
   state_ = LocaliserState::repeating;
 }
@@ -254,7 +274,10 @@ LocaliserState Localiser::advance(const Pose2& T_odom_base_in) noexcept {
     const std::size_t k = goal_.index;
     prev_goal_ = goal_.T_odom_goal;
     prev_index_ = k;
-    goal_.T_odom_goal = goal_.T_odom_goal * (nodes_[k].T_odom_base.inverse() * nodes_[next].T_odom_base);
+    // The ordinary step stays written out in place: with FMA contraction the last bits of a goal
+    // depend on how the expression is shaped, and a repeat must stay bit-identical run to run.
+    if (closes(k, next)) goal_.T_odom_goal = goal_.T_odom_goal * *closure_;
+    else goal_.T_odom_goal = goal_.T_odom_goal * (nodes_[k].T_odom_base.inverse() * nodes_[next].T_odom_base);
     set_goal(next);
   }
   return state_;

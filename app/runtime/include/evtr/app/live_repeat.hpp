@@ -7,6 +7,7 @@
 /// The pipeline (RepeatPipeline) and the observer (RepeatObserver) are the stepped driver's.
 
 #include <atomic>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -62,12 +63,14 @@ struct LiveRunStats {
 class LiveRepeat {
  public:
   /// A repeat of `map` on the simulator (repeat_sim_devices), timed by `clock` (steady live,
-  /// manual in tests).
+  /// manual in tests). The run directory `out` (created) gets trajectory.csv and corrections.csv
+  /// streamed while the run goes, and result.json when run() returns; the plots are the caller's.
   static Result<std::unique_ptr<LiveRepeat>> make(const SimMap& map, const Config& config, const LiveRepeatOptions& options,
-                                                  const Clock& clock);
+                                                  const std::filesystem::path& out, const Clock& clock);
   /// A repeat of `map` on `devices` (they need ground truth: the observer checks the run with it).
   static Result<std::unique_ptr<LiveRepeat>> make(const SimMap& map, const Config& config, const LiveRepeatOptions& options,
-                                                  const Clock& clock, std::unique_ptr<Devices> devices);
+                                                  const std::filesystem::path& out, const Clock& clock,
+                                                  std::unique_ptr<Devices> devices);
   ~LiveRepeat();
   LiveRepeat(const LiveRepeat&) = delete;
   LiveRepeat& operator=(const LiveRepeat&) = delete;
