@@ -11,7 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
-#include <fstream>
+#include <iterator>
 #include <mutex>
 #include <numbers>
 #include <thread>
@@ -29,36 +29,6 @@
 namespace evtr::app {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-// A pose log streamed to DIR/NAME.partial and renamed into place when the teach ends.
-class PoseLog {
- public:
-  Result<void> open(const fs::path& path, const std::string& header) {
-    path_ = path;
-    out_.open(path.string() + ".partial", std::ios::binary | std::ios::trunc);
-    if (!out_) return fail(ErrorCode::io, path.string() + ".partial: cannot create");
-    out_ << header;
-    return {};
-  }
-  std::ofstream& out() { return out_; }
-  Result<void> close() {
-    out_.flush();
-    if (!out_) return fail(ErrorCode::io, path_.string() + ".partial: write failed");
-    out_.close();
-    std::error_code ec;
-    fs::rename(path_.string() + ".partial", path_, ec);
-    if (ec) return fail(ErrorCode::io, fmt::format("{}: cannot rename into place: {}", path_.string(), ec.message()));
-    return {};
-  }
-
- private:
-  fs::path path_;
-  std::ofstream out_;
-};
-
-}  // namespace
 
 struct LiveTeach::Impl {
   Impl(std::unique_ptr<Devices> d, std::optional<SimTeachContext> s, const Config& c, const LiveTeachOptions& o, const Clock& k,
@@ -252,11 +222,15 @@ Result<LiveTeachSummary> LiveTeach::run(const RunProgress& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
   const TimeUs period_us = std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / m.options.control_rate_hz)));
   const double dt_s = to_seconds(period_us);
-  PoseLog odom_log, truth_log;
+  std::optional<detail::CsvStream> odom_log, truth_log;  // the simulator's maps get their pose logs
   const bool simulated = m.sim.has_value();
   if (simulated) {
-    if (auto ok = odom_log.open(m.dir / "odometry.csv", "t_us,x_m,y_m,yaw_rad,v_mps,w_radps\n"); !ok) return std::unexpected(ok.error());
-    if (auto ok = truth_log.open(m.dir / "groundtruth.csv", "t_us,x_m,y_m,yaw_rad\n"); !ok) return std::unexpected(ok.error());
+    auto o = detail::CsvStream::open(m.dir / "odometry.csv", "t_us,x_m,y_m,yaw_rad,v_mps,w_radps\n");
+    if (!o) return std::unexpected(o.error());
+    auto g = detail::CsvStream::open(m.dir / "groundtruth.csv", "t_us,x_m,y_m,yaw_rad\n");
+    if (!g) return std::unexpected(g.error());
+    odom_log.emplace(std::move(*o));
+    truth_log.emplace(std::move(*g));
   }
   std::optional<sim::ScriptedOperator> op;
   double budget_s = m.options.max_duration_s;
@@ -318,10 +292,12 @@ Result<LiveTeachSummary> LiveTeach::run(const RunProgress& progress) {
     }
     const bool ended = !m.ended_by.empty();
     if (simulated && truth) {
-      odom_log.out() << fmt::format("{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f}\n", last.t_us, last.T_odom_base.x_m, last.T_odom_base.y_m,
-                                    last.T_odom_base.yaw_rad, last.v_mps, last.w_radps);
-      truth_log.out() << fmt::format("{},{:.6f},{:.6f},{:.6f}\n", t, truth->T_world_base.x_m, truth->T_world_base.y_m,
-                                     truth->T_world_base.yaw_rad);
+      fmt::format_to(std::back_inserter(odom_log->buffer()), "{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f}\n", last.t_us,
+                     last.T_odom_base.x_m, last.T_odom_base.y_m, last.T_odom_base.yaw_rad, last.v_mps, last.w_radps);
+      fmt::format_to(std::back_inserter(truth_log->buffer()), "{},{:.6f},{:.6f},{:.6f}\n", t, truth->T_world_base.x_m,
+                     truth->T_world_base.y_m, truth->T_world_base.yaw_rad);
+      odom_log->row_done();
+      truth_log->row_done();
     }
     VelocityCommand cmd{};
     if (op) cmd = op->update(truth ? truth->T_world_base : last.T_odom_base);
@@ -380,8 +356,8 @@ Result<LiveTeachSummary> LiveTeach::run(const RunProgress& progress) {
     return fail(ErrorCode::state, fmt::format("teach: fewer than two map nodes were stored ({}; {})", m.writer.nodes(), m.ended_by));
   MapFiles files = m.options.files;
   if (simulated) {
-    if (auto ok = odom_log.close(); !ok) return std::unexpected(ok.error());
-    if (auto ok = truth_log.close(); !ok) return std::unexpected(ok.error());
+    if (auto ok = odom_log->close(); !ok) return std::unexpected(ok.error());
+    if (auto ok = truth_log->close(); !ok) return std::unexpected(ok.error());
     files = {"", "odometry.csv", "groundtruth.csv"};
   }
   m.writer.set_files(files);

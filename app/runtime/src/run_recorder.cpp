@@ -30,73 +30,14 @@ constexpr const char* kCorrectionsHeader =
 // Most points a plot's series keeps.
 constexpr std::size_t kSeries = 4096;
 
-// A CSV file written as rows come: formatted into a buffer, written out in chunks to
-// NAME.partial, renamed onto NAME when complete.
-class CsvStream {
- public:
-  static Result<CsvStream> open(const fs::path& path, const char* header) {
-    CsvStream s;
-    s.path_ = path;
-    s.partial_ = path.string() + ".partial";
-    s.file_ = std::fopen(s.partial_.c_str(), "wb");
-    if (s.file_ == nullptr) return fail(ErrorCode::io, fmt::format("{}: cannot create: {}", s.partial_.string(), std::strerror(errno)));
-    s.buffer_.reserve(kChunk + 4096);
-    s.buffer_.append(std::string_view(header));
-    return s;
-  }
-  CsvStream() = default;
-  CsvStream(CsvStream&& o) noexcept { *this = std::move(o); }
-  CsvStream& operator=(CsvStream&& o) noexcept {
-    std::swap(file_, o.file_);
-    path_ = std::move(o.path_);
-    partial_ = std::move(o.partial_);
-    buffer_ = std::move(o.buffer_);
-    error_ = std::move(o.error_);
-    return *this;
-  }
-  ~CsvStream() {
-    if (file_ != nullptr) std::fclose(file_);
-  }
-
-  fmt::memory_buffer& buffer() noexcept { return buffer_; }
-  // After each row: writes the buffer out once it holds a chunk.
-  void row_done() noexcept {
-    if (buffer_.size() >= kChunk) flush();
-  }
-  // Writes what is left, closes and renames into place.
-  Result<void> close() {
-    flush();
-    if (file_ != nullptr && std::fclose(file_) != 0 && !error_)
-      error_ = Error{ErrorCode::io, partial_.string() + ": write failed"};
-    file_ = nullptr;
-    if (error_) return std::unexpected(*error_);
-    std::error_code ec;
-    fs::rename(partial_, path_, ec);
-    if (ec) return fail(ErrorCode::io, path_.string() + ": cannot rename into place: " + ec.message());
-    return {};
-  }
-
- private:
-  static constexpr std::size_t kChunk = 256 * 1024;
-  void flush() noexcept {
-    if (!error_ && file_ != nullptr && buffer_.size() > 0 && std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size())
-      error_ = Error{ErrorCode::io, fmt::format("{}: write failed: {}", partial_.string(), std::strerror(errno))};
-    buffer_.clear();
-  }
-  std::FILE* file_ = nullptr;
-  fs::path path_, partial_;
-  fmt::memory_buffer buffer_;
-  std::optional<Error> error_;
-};
-
 }  // namespace
 
 struct RunRecorder::Impl {
-  Impl(fs::path d, CsvStream t, CsvStream c, RunEvaluator e)
+  Impl(fs::path d, detail::CsvStream t, detail::CsvStream c, RunEvaluator e)
       : dir(std::move(d)), trajectory(std::move(t)), corrections(std::move(c)), evaluator(std::move(e)),
         latencies(dir, "match latencies"), best_rhos(dir, "best rho"), best_scores(dir, "best scores"), xte(dir, "XTE") {}
   fs::path dir;
-  CsvStream trajectory, corrections;
+  detail::CsvStream trajectory, corrections;
   RunEvaluator evaluator;
   SpilledValues latencies, best_rhos, best_scores, xte;
   Decimated<TrajectoryRow> trajectory_series{kSeries};
@@ -116,9 +57,9 @@ Result<RunRecorder> RunRecorder::make(const fs::path& dir, std::span<const Track
   if (ec) return fail(ErrorCode::io, dir.string() + ": cannot create directory: " + ec.message());
   auto evaluator = RunEvaluator::make(teach_truth, {}, laps);
   if (!evaluator) return std::unexpected(evaluator.error());
-  auto trajectory = CsvStream::open(dir / "trajectory.csv", kTrajectoryHeader);
+  auto trajectory = detail::CsvStream::open(dir / "trajectory.csv", kTrajectoryHeader);
   if (!trajectory) return std::unexpected(trajectory.error());
-  auto corrections = CsvStream::open(dir / "corrections.csv", kCorrectionsHeader);
+  auto corrections = detail::CsvStream::open(dir / "corrections.csv", kCorrectionsHeader);
   if (!corrections) return std::unexpected(corrections.error());
   return RunRecorder(std::make_unique<Impl>(dir, std::move(*trajectory), std::move(*corrections), std::move(*evaluator)));
 }
