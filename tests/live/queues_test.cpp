@@ -110,9 +110,24 @@ TEST(Commands, AllowedFollowTheMission) {
   EXPECT_EQ(allowed_commands(S::localising), (std::vector<std::string>{"abort", "estop", "set_param"}));
   EXPECT_EQ(allowed_commands(S::fault), (std::vector<std::string>{"estop", "reset", "set_param"}));
   EXPECT_EQ(allowed_commands(S::teaching), (std::vector<std::string>{"abort", "estop", "teleop", "set_param", "teach_stop"}));
+  EXPECT_EQ(allowed_commands(S::idle), (std::vector<std::string>{"estop", "teleop", "set_param", "teach_start", "repeat_start"}));
+  EXPECT_EQ(allowed_commands(S::finished),
+            (std::vector<std::string>{"abort", "estop", "reset", "teleop", "set_param", "teach_start", "repeat_start"}));
   EXPECT_FALSE(command_allowed(TeleopCommand{0.5, 0.0}, S::repeating));  // the pipeline drives
   EXPECT_TRUE(command_allowed(EStopCommand{}, S::estop));
   EXPECT_EQ(command_name(TeleopCommand{}), "teleop");
+}
+
+TEST(Commands, MapNamesAreOneFolderOfTheMapsFolder) {
+  EXPECT_TRUE(check_map_name("smoke"));
+  EXPECT_TRUE(check_map_name("indoor-1_day.2"));
+  for (const char* bad : {"", "..", ".hidden", "a/b", "../x", "/etc", "a b", "%2e%2e", "x\\y", "caf\xc3\xa9"}) {
+    auto r = check_map_name(bad);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_NE(r.error().message.find("map name"), std::string::npos) << r.error().message;
+  }
+  EXPECT_FALSE(check_map_name(std::string(65, 'a')));
+  EXPECT_TRUE(check_map_name(std::string(64, 'a')));
 }
 
 TEST(SetParam, ChangesOneSettingByTheConfigsRules) {

@@ -12,6 +12,8 @@ std::string_view command_name(const RuntimeCommand& c) noexcept {
     std::string_view operator()(const TeleopCommand&) const { return "teleop"; }
     std::string_view operator()(const SetParamCommand&) const { return "set_param"; }
     std::string_view operator()(const TeachStopCommand&) const { return "teach_stop"; }
+    std::string_view operator()(const TeachStartCommand&) const { return "teach_start"; }
+    std::string_view operator()(const RepeatStartCommand&) const { return "repeat_start"; }
   };
   return std::visit(Name{}, c);
 }
@@ -24,6 +26,8 @@ bool command_allowed(const RuntimeCommand& c, MissionState s) {
   if (std::holds_alternative<AbortCommand>(c)) return mission_transition(s, MissionEvent::abort, to);
   if (std::holds_alternative<ResetCommand>(c)) return mission_transition(s, MissionEvent::reset, to);
   if (std::holds_alternative<TeachStopCommand>(c)) return mission_transition(s, MissionEvent::stop_teach, to);
+  if (std::holds_alternative<TeachStartCommand>(c)) return mission_transition(s, MissionEvent::start_teach, to);
+  if (std::holds_alternative<RepeatStartCommand>(c)) return mission_transition(s, MissionEvent::start_repeat, to);
   if (std::holds_alternative<SetParamCommand>(c)) return true;  // whether the setting may change is the setting's question
   // Teleop drives only while nothing else does (a teach driven by hand is the operator's).
   return s == MissionState::idle || s == MissionState::teaching || s == MissionState::paused || s == MissionState::lost ||
@@ -34,9 +38,24 @@ std::vector<std::string> allowed_commands(MissionState s) {
   std::vector<std::string> out;
   for (const RuntimeCommand& c : {RuntimeCommand{PauseCommand{}}, RuntimeCommand{ResumeCommand{}}, RuntimeCommand{AbortCommand{}},
                                   RuntimeCommand{EStopCommand{}}, RuntimeCommand{ResetCommand{}}, RuntimeCommand{TeleopCommand{}},
-                                  RuntimeCommand{SetParamCommand{}}, RuntimeCommand{TeachStopCommand{}}})
+                                  RuntimeCommand{SetParamCommand{}}, RuntimeCommand{TeachStopCommand{}},
+                                  RuntimeCommand{TeachStartCommand{}}, RuntimeCommand{RepeatStartCommand{}}})
     if (command_allowed(c, s)) out.emplace_back(command_name(c));
   return out;
+}
+
+Result<void> check_map_name(std::string_view name) {
+  const auto bad = [&](std::string_view why) {
+    return fail(ErrorCode::invalid_argument, "map name '" + std::string(name.substr(0, 80)) + "': " + std::string(why));
+  };
+  if (name.empty()) return bad("empty");
+  if (name.size() > 64) return bad("longer than 64 characters");
+  if (name.front() == '.') return bad("may not start with '.'");
+  for (const char ch : name) {
+    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '.' || ch == '_' || ch == '-';
+    if (!ok) return bad("only letters, digits, '.', '_' and '-' (one folder of the maps folder, never a path)");
+  }
+  return {};
 }
 
 }  // namespace evtr::app

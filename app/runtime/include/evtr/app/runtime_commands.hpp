@@ -3,11 +3,13 @@
 /// later the web server and the GUI) send these into one queue; the control thread carries them
 /// out in order. Which are allowed depends on the mission state.
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <variant>
 #include <vector>
 
+#include "evtr/common/result.hpp"
 #include "evtr/repeat/mission.hpp"
 
 namespace evtr::app {
@@ -37,12 +39,29 @@ struct SetParamCommand {
   std::string value;  ///< its YAML text
 };
 
+/// Start a teach with the long-lived runtime (Runtime): the map goes to <maps folder>/<map>.
+struct TeachStartCommand {
+  std::string map;      ///< map name (check_map_name)
+  bool teleop = false;  ///< teleop commands drive (else the world's scripted operator in the simulator)
+};
+
+/// Start a repeat of a map in the maps folder with the long-lived runtime (Runtime).
+struct RepeatStartCommand {
+  std::string map;                   ///< map name (check_map_name)
+  std::string method = "event";      ///< event, event-time or odom
+  std::uint64_t seed = 2;            ///< simulator seed (other odometry errors than the teach's)
+  std::uint32_t laps = 1;            ///< times round a closed route
+  bool global_localisation = true;   ///< false: start at node 0
+  double speed_mps = 0.0;            ///< repeat speed (0: the teach's)
+};
+
 /// One command.
 using RuntimeCommand =
     std::variant<PauseCommand, ResumeCommand, AbortCommand, EStopCommand, ResetCommand, TeleopCommand, SetParamCommand,
-                 TeachStopCommand>;
+                 TeachStopCommand, TeachStartCommand, RepeatStartCommand>;
 
-/// "pause", "resume", "abort", "estop", "reset", "teleop", "set_param", "teach_stop".
+/// "pause", "resume", "abort", "estop", "reset", "teleop", "set_param", "teach_stop", "teach_start",
+/// "repeat_start".
 std::string_view command_name(const RuntimeCommand& command) noexcept;
 
 /// The commands the runtime accepts in `state`, by name (front-ends grey out the others).
@@ -50,5 +69,9 @@ std::vector<std::string> allowed_commands(MissionState state);
 
 /// True when `command` is allowed in `state`.
 bool command_allowed(const RuntimeCommand& command, MissionState state);
+
+/// A map name is one path component of the maps folder: 1 to 64 characters of letters, digits,
+/// '.', '_' and '-', not starting with '.' (so never "..", never a path). The error names it.
+Result<void> check_map_name(std::string_view name);
 
 }  // namespace evtr::app
