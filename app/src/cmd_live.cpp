@@ -42,28 +42,13 @@ struct LiveRepeatCli {
 
 }  // namespace
 
-// The devices of `--source` and `--base` for a repeat of `map`: the simulator of the map's world
-// (and route), or a recording.
+// The devices of `--source` and `--base` for a repeat of `map` (app::repeat_devices).
 Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, const std::string& base, bool realtime,
                                                      const app::SimMap& map, const app::LiveRepeatOptions& opt,
                                                      const app::Config& config) {
   auto spec = app::parse_devices(source, base);
   if (!spec) return std::unexpected(spec.error());
-  if (spec->kind == app::DeviceSpec::Kind::file) {
-    auto dev = app::make_file_devices(spec->dir, {realtime, config.open_options()});
-    if (!dev) return std::unexpected(dev.error());
-    return std::move(*dev);
-  }
-  if (realtime) return fail(ErrorCode::invalid_argument, "--realtime: only for --source file: (the simulator always runs in real time)");
-  if (spec->world != map.world.name)
-    return fail(ErrorCode::invalid_argument, fmt::format("--source {}: the map {} was taught in world '{}'", source,
-                                                         map.dir.string(), map.world.name));
-  if (!spec->route.empty() && spec->route != map.route)
-    return fail(ErrorCode::invalid_argument, fmt::format("--source {}: the map {} was taught on route '{}'", source,
-                                                         map.dir.string(), map.route));
-  auto dev = app::repeat_sim_devices(map, opt);
-  if (!dev) return std::unexpected(dev.error());
-  return std::unique_ptr<app::Devices>(std::move(*dev));
+  return app::repeat_devices(*spec, map, opt, realtime, config.open_options());
 }
 
 namespace {
@@ -140,36 +125,18 @@ int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
   opt.max_duration_s = o.max_seconds;
   opt.overwrite = o.force;
   opt.interrupt = &g_interrupted;
-  std::unique_ptr<app::Devices> devices;
-  std::optional<app::SimTeachContext> sim;
+  std::optional<sim::World> world;
   if (spec->kind == app::DeviceSpec::Kind::sim) {
-    if (o.realtime) return report({ErrorCode::invalid_argument, "--realtime: only for --source file: (the simulator always runs in real time)"});
-    auto world = load_named_world(spec->world);
-    if (!world) return report(world.error());
-    const sim::Route* route = spec->route.empty() ? (world->routes.empty() ? nullptr : &world->routes.front()) : world->find_route(spec->route);
-    if (route == nullptr)
-      return report({ErrorCode::not_found, spec->route.empty() ? world->name + ": the world has no routes"
-                                                               : world->name + ": no route named '" + spec->route + "'"});
-    sim::SimConfig sc;
-    sc.seed = o.seed;
-    sc.events = true;
-    sc.gray = false;  // the live teach stores event frames (and time/); `evtr sim teach` also stores the conventional camera's
-    sim = app::SimTeachContext{*world, app::with_speed(*route, o.speed), sc};
-    auto dev = app::SimDevices::make(sim->world, sc, sim->route.start);
-    if (!dev) return report(dev.error());
-    devices = std::move(*dev);
-  } else {
-    if (o.drive == "teleop") return report({ErrorCode::invalid_argument, "--drive teleop: a recording is not driven"});
-    auto files = app::find_recording(spec->dir);
-    if (!files) return report(files.error());
-    const auto abs = [](const fs::path& p) { return p.empty() ? std::string() : fs::absolute(p).lexically_normal().string(); };
-    opt.files = {abs(files->events), abs(files->odometry), abs(files->groundtruth)};
-    auto dev = app::make_file_devices(*files, {o.realtime, config->open_options()});
-    if (!dev) return report(dev.error());
-    devices = std::move(*dev);
+    auto loaded = load_named_world(spec->world);
+    if (!loaded) return report(loaded.error());
+    world = std::move(*loaded);
   }
+  auto setup = app::teach_devices(*spec, world ? &*world : nullptr,
+                                  {opt.teleop, o.seed, o.speed, o.realtime, config->open_options()});
+  if (!setup) return report(setup.error());
+  opt.files = setup->files;
   app::SteadyClock clock;
-  auto teach = app::LiveTeach::make(std::move(devices), std::move(sim), *config, opt, clock, o.out);
+  auto teach = app::LiveTeach::make(std::move(setup->devices), std::move(setup->sim), *config, opt, clock, o.out);
   if (!teach) return report(teach.error());
   std::signal(SIGINT, on_sigint);
   Progress progress(fmt::format("teach {}", o.source), 1000);

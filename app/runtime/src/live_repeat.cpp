@@ -101,6 +101,7 @@ struct LiveRepeat::Impl {
   RunRecorder recorder;  // the run's rows and statistics, streamed into the run directory
   SimRepeatResult res;
   std::optional<MatchSnapshot> latest;
+  std::shared_ptr<const BinaryFrame> latest_frame;  // the frame of `latest`
   LatencyWindow latencies;
   CorrectionRow correction_row;  // reused: its candidates keep their capacity
   std::int64_t corrections = 0;
@@ -135,6 +136,25 @@ LiveRepeat::LiveRepeat(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 LiveRepeat::~LiveRepeat() = default;
 
 Devices& LiveRepeat::devices() noexcept { return *impl_->dev; }
+
+Result<std::unique_ptr<Devices>> repeat_devices(const DeviceSpec& spec, const SimMap& map, const LiveRepeatOptions& options,
+                                                bool realtime, const OpenOptions& open) {
+  if (spec.kind == DeviceSpec::Kind::file) {
+    auto dev = make_file_devices(spec.dir, {realtime, open});
+    if (!dev) return std::unexpected(dev.error());
+    return std::move(*dev);
+  }
+  if (realtime) return fail(ErrorCode::invalid_argument, "--realtime: only for --source file: (the simulator always runs in real time)");
+  if (spec.world != map.world.name)
+    return fail(ErrorCode::invalid_argument, fmt::format("--source sim:{}: the map {} was taught in world '{}'", spec.world,
+                                                         map.dir.string(), map.world.name));
+  if (!spec.route.empty() && spec.route != map.route)
+    return fail(ErrorCode::invalid_argument, fmt::format("--source sim:{}:{}: the map {} was taught on route '{}'", spec.world,
+                                                         spec.route, map.dir.string(), map.route));
+  auto dev = repeat_sim_devices(map, options);
+  if (!dev) return std::unexpected(dev.error());
+  return std::unique_ptr<Devices>(std::move(*dev));
+}
 
 Result<std::unique_ptr<SimDevices>> repeat_sim_devices(const SimMap& m, const LiveRepeatOptions& o) {
   const sim::Route* route = m.world.find_route(m.route);
@@ -307,6 +327,7 @@ void LiveRepeat::Impl::matcher_loop() {
     const bool same_window = a.window == window;
     latest = MatchSnapshot{pkt.t_us, t_c, took_us, a.window, {a.matches.begin(), a.matches.end()},
                            same_window ? curves : CorrelationCurves{}, a.correction, pipe.localiser().along_path_weights()};
+    latest_frame = std::make_shared<const BinaryFrame>(pkt.frame);
     if (!a.correction.applied) continue;
     ++corrections;
     frame_to_correction.add(static_cast<double>(clock.now_us() - pkt.made_clock_us));
@@ -375,6 +396,8 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   s->laps_completed = pipe.laps_completed();
   s->command = sent;
   s->match = latest;
+  s->frame = latest_frame;
+  s->frame_us = latest ? latest->frame_us : 0;
   s->event_rate_hz = event_rate.update(events.load(), t_us);
   s->frame_rate_hz = frame_rate.update(frames_made.load(), t_us);
   s->correction_rate_hz = correction_rate.update(static_cast<std::uint64_t>(corrections), t_us);

@@ -63,6 +63,8 @@ struct LiveTeach::Impl {
 
   std::atomic<bool> cancel{false};
   std::atomic<std::uint64_t> events{0}, frames{0}, stored{0};
+  std::shared_ptr<const BinaryFrame> newest_frame;  // the newest stored node's (under mutex)
+  TimeUs newest_frame_us = 0;
   std::atomic<TimeUs> last_camera_us{0};
 
   // Control loop only.
@@ -75,6 +77,36 @@ struct LiveTeach::Impl {
 };
 
 LiveTeach::LiveTeach(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Result<TeachDevices> teach_devices(const DeviceSpec& spec, const sim::World* world, const TeachDeviceOptions& o) {
+  TeachDevices out;
+  if (spec.kind == DeviceSpec::Kind::sim) {
+    if (o.realtime) return fail(ErrorCode::invalid_argument, "--realtime: only for --source file: (the simulator always runs in real time)");
+    if (world == nullptr) return fail(ErrorCode::invalid_argument, "--source sim:" + spec.world + ": no world loaded for it");
+    const sim::Route* route = spec.route.empty() ? (world->routes.empty() ? nullptr : &world->routes.front()) : world->find_route(spec.route);
+    if (route == nullptr)
+      return fail(ErrorCode::not_found, spec.route.empty() ? world->name + ": the world has no routes"
+                                                           : world->name + ": no route named '" + spec.route + "'");
+    sim::SimConfig sc;
+    sc.seed = o.seed;
+    sc.events = true;
+    sc.gray = false;  // the live teach stores event frames (and time/); `evtr sim teach` also stores the conventional camera's
+    out.sim = SimTeachContext{*world, with_speed(*route, o.speed_mps), sc};
+    auto dev = SimDevices::make(out.sim->world, sc, out.sim->route.start);
+    if (!dev) return std::unexpected(dev.error());
+    out.devices = std::move(*dev);
+    return out;
+  }
+  if (o.teleop) return fail(ErrorCode::invalid_argument, "--drive teleop: a recording is not driven");
+  auto files = find_recording(spec.dir);
+  if (!files) return std::unexpected(files.error());
+  const auto abs = [](const fs::path& p) { return p.empty() ? std::string() : fs::absolute(p).lexically_normal().string(); };
+  out.files = {abs(files->events), abs(files->odometry), abs(files->groundtruth)};
+  auto dev = make_file_devices(*files, {o.realtime, o.open});
+  if (!dev) return std::unexpected(dev.error());
+  out.devices = std::move(*dev);
+  return out;
+}
+
 LiveTeach::~LiveTeach() = default;
 Devices& LiveTeach::devices() noexcept { return *impl_->dev; }
 
@@ -177,6 +209,11 @@ void LiveTeach::Impl::writer_loop() {
       failure = ok.error();
       nodes->close();  // the source's next push fails loudly
       break;
+    }
+    {
+      std::lock_guard lock(mutex);
+      newest_frame = std::make_shared<const BinaryFrame>(std::move(n->frame));
+      newest_frame_us = n->node.t_us;
     }
     stored.fetch_add(1);
   }
@@ -316,6 +353,8 @@ Result<LiveTeachSummary> LiveTeach::run(const RunProgress& progress) {
       std::lock_guard lock(m.mutex);
       snap->state = m.mission.state();
       snap->log.assign(m.log.begin(), m.log.end());
+      snap->frame = m.newest_frame;
+      snap->frame_us = m.newest_frame_us;
     }
     snap->reason = m.ended_by;
     snap->allowed = allowed_commands(snap->state);

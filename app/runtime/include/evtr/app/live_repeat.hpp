@@ -42,6 +42,12 @@ Result<void> check(const LiveRepeatOptions& options);
 /// The simulator devices of a repeat of `map` (its world, the options' seed and start pose).
 Result<std::unique_ptr<SimDevices>> repeat_sim_devices(const SimMap& map, const LiveRepeatOptions& options);
 
+/// The devices of `spec` for a repeat of `map`: the simulator of the map's world (refused when
+/// `spec` names another world or route), or a recording, paced when `realtime` (refused for the
+/// simulator: it always is). Errors name the flag.
+Result<std::unique_ptr<Devices>> repeat_devices(const DeviceSpec& spec, const SimMap& map, const LiveRepeatOptions& options,
+                                                bool realtime, const OpenOptions& open);
+
 /// The driver's own timing figures of a finished run (`evtr bench live`, docs/performance.md).
 struct LiveRunStats {
   std::uint64_t events = 0;               ///< events the source delivered

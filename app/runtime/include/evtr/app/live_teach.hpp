@@ -46,6 +46,26 @@ struct SimTeachContext {
   sim::SimConfig config;  ///< seed, cameras
 };
 
+/// What teach_devices() needs beyond the device grammar.
+struct TeachDeviceOptions {
+  bool teleop = false;      ///< the teach is driven by teleop (refused for a recording: it is not driven)
+  std::uint64_t seed = 1;   ///< simulator seed
+  double speed_mps = 0.0;   ///< simulator: drive speed (0: the route's)
+  bool realtime = false;    ///< recording: paced by the clock (refused for the simulator: it always is)
+  OpenOptions open;         ///< recording: how events.raw is opened
+};
+
+/// The devices of a teach and what goes with them.
+struct TeachDevices {
+  std::unique_ptr<Devices> devices;    ///< camera and base
+  std::optional<SimTeachContext> sim;  ///< the simulator's world and route (none for a recording)
+  MapFiles files;                      ///< a recording's files, absolute (map.yaml references them)
+};
+
+/// The devices of `spec` for a teach: the simulator of `world` (its route, or its first), put at
+/// the route's start, or a recording. Errors name the flag (`--realtime`, `--drive`, `--source`).
+Result<TeachDevices> teach_devices(const DeviceSpec& spec, const sim::World* world, const TeachDeviceOptions& options);
+
 /// How a live teach ended.
 struct LiveTeachSummary {
   std::uint32_t nodes = 0;          ///< map nodes stored

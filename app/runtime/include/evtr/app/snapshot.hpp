@@ -13,6 +13,7 @@
 #include "evtr/app/queues.hpp"
 #include "evtr/common/pose.hpp"
 #include "evtr/control/robot_base.hpp"
+#include "evtr/frames/frame.hpp"
 #include "evtr/match/matcher.hpp"
 #include "evtr/repeat/localiser.hpp"
 #include "evtr/repeat/mission.hpp"
@@ -63,6 +64,10 @@ struct RuntimeSnapshot {
   std::string camera;                    ///< camera status ("sim: ok")
   std::string base;                      ///< base status
   bool teleop_active = false;            ///< a teleop command is in force
+  std::shared_ptr<const BinaryFrame> frame;  ///< the newest live frame shown: a repeat's latest matched frame, a teach's newest node's
+  TimeUs frame_us = 0;                   ///< its time
+  std::string map;                       ///< the map being taught or repeated (Runtime; empty for a one-run driver)
+  std::string run;                       ///< the repeat's run directory (Runtime), or the last one's when idle
   std::vector<LogLine> log;              ///< recent warnings and errors (newest last)
 };
 
