@@ -390,6 +390,7 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   s->allowed = allowed_commands(s->state);
   s->odometry = o;
   if (truth) s->truth = truth->T_world_base;
+  s->xte_m = observer.xte_m();
   s->goal = pipe.start_node() ? static_cast<std::int64_t>(pipe.localiser().goal().index) : -1;
   s->nodes = map.map.nodes.size();
   s->laps = options.run.laps;

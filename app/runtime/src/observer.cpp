@@ -76,6 +76,7 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
   }
   recorder.trajectory(row);
   laps_completed_ = pipe.laps_completed();
+  xte_m_ = teach_index_.nearest(row.truth.t()).distance_m;
 
   if (s.collided) {
     outcome_.collided = true;
@@ -83,7 +84,7 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
     return true;
   }
   if (pipe.repeating() && off_route_m_ > 0.0) {
-    const double off = teach_index_.nearest(row.truth.t()).distance_m;
+    const double off = *xte_m_;
     if (off > off_route_m_) {
       outcome_.off_route = true;
       res.detail = fmt::format("left the taught path at t = {:.1f} s: {:.2f} m from it (bound {:.2f} m)", to_seconds(s.t_us), off,

@@ -63,6 +63,9 @@ class RepeatObserver {
   void end(const RunOutcome& outcome) { outcome_ = outcome; }
   /// How the run ended.
   const RunOutcome& outcome() const noexcept { return outcome_; }
+  /// The ground-truth distance from the taught path at the last step (the live cross-track
+  /// error a front-end shows), or nullopt before the first step.
+  std::optional<double> xte_m() const noexcept { return xte_m_; }
   /// Fills res's goal-index error figures and the laps completed.
   void summarise(SimRepeatResult& res) const;
 
@@ -78,6 +81,7 @@ class RepeatObserver {
   std::uint32_t laps_ = 1;
   std::int64_t nodes_ = 0;
   std::uint32_t laps_completed_ = 0;
+  std::optional<double> xte_m_;
   RunOutcome outcome_;
   double goal_err_max_ = 0.0;
   std::uint64_t goal_err_n_ = 0, goal_err_ok_ = 0;

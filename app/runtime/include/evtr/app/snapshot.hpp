@@ -48,6 +48,7 @@ struct RuntimeSnapshot {
   std::vector<std::string> allowed;      ///< commands allowed now
   OdometrySample odometry;               ///< newest odometry
   std::optional<Pose2> truth;            ///< ground truth (simulator only)
+  std::optional<double> xte_m;           ///< a repeat's ground-truth distance from the taught path (simulator only)
   std::int64_t goal = -1;                ///< goal node (-1 before the start)
   std::size_t nodes = 0;                 ///< map nodes
   std::uint32_t laps = 1;                ///< laps asked for
