@@ -1,5 +1,6 @@
 // The live driver on the simulator in real time: a taught smoke map repeated through the three
 // threads (acceptance of docs/runtime.md), and an interrupted repeat that still writes its outputs.
+// The safety rules are tested on the virtual clock (live_safety_test.cpp).
 
 #include <gtest/gtest.h>
 
@@ -10,7 +11,7 @@
 
 #include <unistd.h>
 
-#include "built_once.hpp"
+#include "smoke_map.hpp"
 #include "temp_dir.hpp"
 #include "evtr/app/live_repeat.hpp"
 #include "evtr/hw/sim/world.hpp"
@@ -22,19 +23,7 @@ namespace fs = std::filesystem;
 
 class LiveRepeatSmoke : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    const fs::path dir = test::built_once("live-smoke", "/proc/self/exe", [](const fs::path& d) {
-      auto world = sim::load_world(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml");
-      if (!world) return false;
-      SimTeachOptions opt;
-      opt.teach = Config{}.teach_config();
-      opt.sync = false;
-      return sim_teach(*world, Config{}, opt, d / "map").has_value();
-    });
-    if (dir.empty()) return;
-    auto loaded = load_sim_map(dir / "map");
-    if (loaded) map_ = std::make_unique<SimMap>(std::move(*loaded));
-  }
+  static void SetUpTestSuite() { map_ = test::live_smoke_map(); }
   static void TearDownTestSuite() { map_.reset(); }
   void SetUp() override { ASSERT_TRUE(map_) << "could not teach the smoke world"; }
   static std::unique_ptr<SimMap> map_;
@@ -122,89 +111,6 @@ TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
   EXPECT_TRUE(teleop_moved);
   EXPECT_TRUE(teleop_expired);
   EXPECT_TRUE(resumed);
-}
-
-// Faults: the camera unplugged, then (another run) the base link cut, a fifth of the way along:
-// the robot is stopped and the mission is in `fault` with the reason.
-TEST_F(LiveRepeatSmoke, ADeviceFaultStopsTheRobot) {
-  for (const bool camera : {true, false}) {
-    SteadyClock clock;
-    test::TempDir out;
-    LiveRepeatOptions o;
-    sim::LiveSim* sim = nullptr;
-    TimeUs cut_at = -1;
-    o.on_snapshot = [&](const RuntimeSnapshot& s) {
-      if (cut_at < 0 && s.state == MissionState::repeating && s.goal >= static_cast<std::int64_t>(s.nodes / 5)) {
-        if (camera) sim->unplug_camera(true);
-        else sim->cut_base_link(true);
-        cut_at = s.t_us;
-      }
-    };
-    auto devices = repeat_sim_devices(*map_, o);
-    ASSERT_TRUE(devices) << devices.error().message;
-    sim = &(*devices)->live_sim();
-    auto live = LiveRepeat::make(*map_, Config{}, o, out.path(), clock, std::move(*devices));
-    ASSERT_TRUE(live) << live.error().message;
-    auto run = (*live)->run();
-    ASSERT_TRUE(run) << run.error().message;
-    EXPECT_EQ(run->evaluation.summary.failure_reason, "fault") << run->detail;
-    EXPECT_NE(run->detail.find(camera ? "camera: no data" : "base: link lost"), std::string::npos) << run->detail;
-    const auto snap = (*live)->snapshot();
-    EXPECT_EQ(snap->state, MissionState::fault);
-    EXPECT_EQ(snap->command.v_mps, 0.0);
-    // The camera stall is seen after 0.5 s; the link loss at the next control tick.
-    EXPECT_LE(snap->t_us - cut_at, camera ? 600'000 : 40'000) << run->detail;
-  }
-}
-
-// An e-stop latches until reset; reset leaves the repeat (headless: the run ends, aborted).
-TEST_F(LiveRepeatSmoke, AnEStopLatchesUntilReset) {
-  SteadyClock clock;
-  test::TempDir out;
-  LiveRepeatOptions o;
-  LiveRepeat* self = nullptr;
-  TimeUs stop_at = -1;
-  int estop_ticks = 0;
-  bool still = true, refused = false, params_ok = false;
-  std::string last_log;
-  o.on_snapshot = [&](const RuntimeSnapshot& s) {
-    if (stop_at < 0 && s.state == MissionState::repeating && s.goal >= 8) {
-      self->post(EStopCommand{});
-      stop_at = s.t_us;
-    }
-    if (s.state != MissionState::estop) return;
-    ++estop_ticks;
-    if (estop_ticks == 2) {
-      self->post(ResumeCommand{});                                  // not allowed: refused, logged
-      self->post(SetParamCommand{"repeat.g_theta", "0.007"});       // a live setting: taken
-      self->post(SetParamCommand{"frames.n_events", "5000"});       // the map's: refused
-      self->post(SetParamCommand{"control.limits.v_max_mps", "-1"});  // out of range: refused
-    }
-    if (estop_ticks > 5) still = still && s.command.v_mps == 0.0 && s.command.w_radps == 0.0;
-    if (estop_ticks == 30) {
-      int param_refusals = 0;
-      for (const LogLine& l : s.log) {
-        refused = refused || l.message.find("resume refused") != std::string::npos;
-        if (l.message.find("set_param frames.n_events refused") != std::string::npos ||
-            l.message.find("set_param control.limits.v_max_mps refused") != std::string::npos)
-          ++param_refusals;
-        if (l.message.find("set_param repeat.g_theta") != std::string::npos) param_refusals = -100;
-      }
-      params_ok = param_refusals == 2;
-      last_log = s.log.empty() ? "(empty)" : s.log.back().message;
-      self->post(ResetCommand{});
-    }
-  };
-  auto live = LiveRepeat::make(*map_, Config{}, o, out.path(), clock);
-  ASSERT_TRUE(live) << live.error().message;
-  self = live->get();
-  auto run = (*live)->run();
-  ASSERT_TRUE(run) << run.error().message;
-  EXPECT_GE(estop_ticks, 30);
-  EXPECT_TRUE(still);
-  EXPECT_TRUE(refused) << last_log;
-  EXPECT_TRUE(params_ok) << last_log;
-  EXPECT_EQ(run->evaluation.summary.failure_reason, "aborted") << run->detail;
 }
 
 TEST_F(LiveRepeatSmoke, AnInterruptAbortsWithCompleteOutputs) {

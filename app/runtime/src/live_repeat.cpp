@@ -124,6 +124,10 @@ struct LiveRepeat::Impl {
   VelocityCommand sent{};
   TimeUs teleop_at_us = -1;
   VelocityCommand teleop{};
+  double match_age_s = 0.0;   // what the match rule saw this tick
+  std::string safety;         // what the safety rules did to this tick's command
+  bool match_stopped = false; // the match rule holds the robot (warned once per stop)
+  std::string fault;          // the latched fault's reason (a reset out of it ends the run as a fault)
   detail::Rate event_rate, frame_rate, correction_rate;
   std::uint64_t seq = 0;
   TimeUs sim0_us = 0;  // the devices' time at the start
@@ -385,6 +389,8 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   s->camera = framer ? dev->camera_status() : "none (odometry only)";
   s->base = dev->base_status();
   s->teleop_active = teleop_at_us >= 0;
+  s->match_age_s = match_age_s;
+  s->safety = safety;
   s->log.assign(log.begin(), log.end());
   return s;
 }
@@ -416,6 +422,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   double next_report = 0.0;
   const double dt_s = to_seconds(period_us);
   m.last_camera_us.store(m.sim0_us);
+  m.last_match_us.store(m.sim0_us);  // a repeat that starts at node 0 counts its match age from here
   OdometrySample last_odom{};
   if (auto o = m.dev->base().odometry()) last_odom = *o;
   for (TimeUs t = m.sim0_us;; t += period_us) {
@@ -427,7 +434,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
     const std::optional<GroundTruth> truth = m.dev->truth();  // make() checked that there is one
     if (const TimeUs tc = m.last_correction_us.exchange(-1); tc >= 0) m.correction_to_command.add(static_cast<double>(t - tc));
     VelocityCommand cmd{};
-    bool ended = false;
+    bool ended = false, halt = false;
     {
       std::lock_guard lock(m.pipe_mutex);
       if (m.failure) return std::unexpected(*m.failure);
@@ -439,6 +446,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
       if (!fault.empty() && m.pipe.state() != MissionState::fault && m.pipe.state() != MissionState::estop) {
         (void)m.pipe.operate(MissionEvent::fault, odom->T_odom_base, t, fault);
         m.warn(t, "fault: " + fault);
+        m.fault = m.pipe.reason();
       }
       while (auto c = m.commands.pop(std::chrono::microseconds(0))) m.handle(*c, t, odom->T_odom_base);
       ended = m.observer.step({t, *odom, truth->T_world_base, truth->collided, truth->collision_us, m.sent}, m.pipe, m.recorder, m.res);
@@ -453,9 +461,14 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
         m.res.detail = fmt::format("aborted (interrupted) at t = {:.1f} s", to_seconds(t));
         ended = true;
       }
-      if (!ended && m.pipe.state() == MissionState::fault) {
+      if (!ended && m.pipe.state() == MissionState::fault && m.options.end_on_fault) {
         m.observer.end({.fault = true});
         m.res.detail = m.pipe.reason();
+        ended = true;
+      }
+      if (!ended && m.pipe.state() == MissionState::idle && !m.fault.empty()) {  // reset out of a latched fault
+        m.observer.end({.fault = true});
+        m.res.detail = m.fault + "; reset by the operator";
         ended = true;
       }
       if (!ended && m.pipe.state() == MissionState::idle) {  // aborted, or the start refused
@@ -480,24 +493,28 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
       if (m.teleop_at_us >= 0 && t - m.teleop_at_us > from_seconds(m.options.teleop_timeout_s))
         m.teleop_at_us = -1;
       if (m.teleop_at_us >= 0 && command_allowed(TeleopCommand{}, m.pipe.state())) cmd = m.teleop;
-      if (m.pipe.repeating() && matches) {
-        const double stale_s = to_seconds(t - m.last_match_us.load());
-        if (stale_s > m.options.match_stop_s) {
-          if (cmd.v_mps != 0.0 || cmd.w_radps != 0.0)
-            m.warn(t, fmt::format("no fresh match for {:.1f} s: stopped", stale_s));
-          cmd = {};
-        } else if (stale_s > m.options.match_slow_s) {
-          cmd.v_mps *= 0.5;
-          cmd.w_radps *= 0.5;
-        }
+      // No fresh match while repeating: half speed after match_slow_s, stopped after match_stop_s.
+      m.safety.clear();
+      m.match_age_s = m.pipe.repeating() && matches ? to_seconds(t - m.last_match_us.load()) : 0.0;
+      const bool stop_for_match = m.match_age_s > m.options.match_stop_s;
+      if (stop_for_match) {
+        if (!m.match_stopped) m.warn(t, fmt::format("no fresh match for {:.1f} s: stopped", m.match_age_s));
+        m.safety = fmt::format("stopped: no fresh match for {:.2f} s", m.match_age_s);
+        cmd = {};
+      } else if (m.match_age_s > m.options.match_slow_s) {
+        m.safety = fmt::format("slowed: no fresh match for {:.2f} s", m.match_age_s);
+        cmd.v_mps *= 0.5;
+        cmd.w_radps *= 0.5;
       }
+      m.match_stopped = stop_for_match;
       cmd = clamp_command(cmd, m.sent, dt_s, limits);
       // An e-stop and a fault stop at once: no deceleration ramp (the base brakes as it can).
-      if (m.pipe.state() == MissionState::estop || m.pipe.state() == MissionState::fault || ended) cmd = {};
+      halt = m.pipe.state() == MissionState::estop || m.pipe.state() == MissionState::fault || ended;
+      if (halt) cmd = {};
     }
     // A refused command (link down, or after a collision) is what the fault and the observer
     // above report; the base's own watchdog stops the robot then.
-    (void)(ended ? m.dev->base().stop() : m.dev->base().command(cmd));
+    (void)(halt ? m.dev->base().stop() : m.dev->base().command(cmd));
     m.sent = cmd;
     m.lockstep.release(t + period_us);
     {

@@ -304,8 +304,9 @@ Result<LiveTeachSummary> LiveTeach::run(const RunProgress& progress) {
     if (m.teleop_at_us >= 0 && t - m.teleop_at_us > from_seconds(m.options.teleop_timeout_s)) m.teleop_at_us = -1;
     if (m.options.teleop && m.teleop_at_us >= 0) cmd = m.teleop;
     cmd = clamp_command(cmd, m.sent, dt_s, limits);
-    if (m.mission.state() != MissionState::teaching || ended) cmd = {};  // e-stop and fault: at once, no ramp
-    if (m.dev->driven()) (void)(ended ? m.dev->base().stop() : m.dev->base().command(cmd));
+    const bool halt = m.mission.state() != MissionState::teaching || ended;
+    if (halt) cmd = {};  // e-stop and fault: at once, no ramp (the base brakes as it can)
+    if (m.dev->driven()) (void)(halt ? m.dev->base().stop() : m.dev->base().command(cmd));
     m.sent = cmd;
     m.lockstep.release(t + period_us);
 

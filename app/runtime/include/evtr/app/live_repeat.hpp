@@ -30,6 +30,9 @@ struct LiveRepeatOptions {
   double match_slow_s = 0.5;         ///< while repeating, no fresh match for this long halves the speed ...
   double match_stop_s = 1.5;         ///< ... and this long stops the robot (the reason says so)
   double camera_stall_s = 0.5;       ///< no data from the camera for this long: fault (event methods)
+  /// A fault (camera stall, base link lost) ends the run at once (headless: nobody can reset it);
+  /// false: it latches until a reset, which then ends the run (a front-end's operator).
+  bool end_on_fault = true;
   const std::atomic<bool>* interrupt = nullptr;  ///< when set (Ctrl-C), the repeat is aborted
   /// Called on the control loop with every published snapshot (a front-end that must react at a
   /// given tick, such as a test; it must not block).

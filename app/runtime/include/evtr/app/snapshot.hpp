@@ -63,6 +63,8 @@ struct RuntimeSnapshot {
   std::string camera;                    ///< camera status ("sim: ok")
   std::string base;                      ///< base status
   bool teleop_active = false;            ///< a teleop command is in force
+  double match_age_s = 0.0;              ///< while repeating: devices' time since the newest match (the safety rule's view)
+  std::string safety;                    ///< what the safety rules did to this tick's command ("slowed: no fresh match for 0.6 s"), or empty
   std::vector<LogLine> log;              ///< recent warnings and errors (newest last)
 };
 
