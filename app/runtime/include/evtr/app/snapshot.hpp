@@ -69,6 +69,8 @@ struct RuntimeSnapshot {
   TimeUs frame_us = 0;                   ///< its time
   std::string map;                       ///< the map being taught or repeated (Runtime; empty for a one-run driver)
   std::string run;                       ///< the repeat's run directory (Runtime), or the last one's when idle
+  double match_age_s = 0.0;              ///< while repeating: devices' time since the newest match (the safety rule's view)
+  std::string safety;                    ///< what the safety rules did to this tick's command ("slowed: no fresh match for 0.6 s"), or empty
   std::vector<LogLine> log;              ///< recent warnings and errors (newest last)
 };
 
