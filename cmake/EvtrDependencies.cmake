@@ -15,9 +15,11 @@ if(TARGET yaml-cpp AND NOT TARGET yaml-cpp::yaml-cpp)
   add_library(yaml-cpp::yaml-cpp ALIAS yaml-cpp)
 endif()
 
+# The web requests' fuzzer (fuzz configuration) parses JSON too.
+find_package(nlohmann_json 3 REQUIRED)
+
 if(NOT EVTR_FUZZ)
   find_package(CLI11 REQUIRED)
-  find_package(nlohmann_json 3 REQUIRED)
   find_package(Threads REQUIRED)
   if(EVTR_BUILD_TESTS)
     find_package(GTest REQUIRED)
