@@ -68,6 +68,10 @@ app::RuntimeSnapshot full_snapshot() {
   s.camera = "sim: ok";
   s.base = "sim: link ok";
   s.teleop_active = true;
+  s.frame = std::make_shared<const BinaryFrame>(BinaryFrame{320, 180, std::vector<std::uint8_t>(320 * 180, 0)});
+  s.frame_us = 36'231'000;
+  s.map = "smoke";
+  s.run = "runs/smoke-3";
   s.log = {app::LogLine{1'200'000, "warn", "resume refused: not allowed while repeating"}};
   return s;
 }
@@ -150,6 +154,7 @@ TEST(StatusJson, AnEmptySnapshotHasEveryTopLevelFieldAndNulls) {
     }
   EXPECT_TRUE(j["truth"].is_null());
   EXPECT_TRUE(j["match"].is_null());
+  EXPECT_TRUE(j["frame"].is_null());
   EXPECT_EQ(j["state"], "idle");
   EXPECT_EQ(j["goal"], -1);
   EXPECT_TRUE(j["queues"].is_array() && j["queues"].empty());
@@ -203,6 +208,10 @@ TEST(StatusJson, CarriesTheSnapshotsValues) {
   EXPECT_EQ(j["camera"], "sim: ok");
   EXPECT_EQ(j["base"], "sim: link ok");
   EXPECT_EQ(j["teleop_active"], true);
+  EXPECT_EQ(j["frame"], json({{"width", 320}, {"height", 180}}));
+  EXPECT_EQ(j["frame_us"], 36'231'000);
+  EXPECT_EQ(j["map"], "smoke");
+  EXPECT_EQ(j["run"], "runs/smoke-3");
   EXPECT_EQ(j["log"][0]["message"], "resume refused: not allowed while repeating");
   EXPECT_EQ(j["log"][0]["t_us"], 1'200'000);
 }

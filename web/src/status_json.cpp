@@ -46,7 +46,20 @@ Json match_json(const app::MatchSnapshot& m) {
           {"weights", m.weights}};
 }
 
+Json log_json(const std::vector<app::LogLine>& lines) {
+  Json log = Json::array();
+  for (const app::LogLine& l : lines) log.push_back({{"t_us", l.t_us}, {"level", l.level}, {"message", l.message}});
+  return log;
+}
+
+// Strings come from files and devices too: replace invalid UTF-8 rather than throw.
+std::string text(const Json& j) { return j.dump(-1, ' ', false, Json::error_handler_t::replace); }
+
 }  // namespace
+
+std::string match_status_json(const app::RuntimeSnapshot& s) { return text(s.match ? match_json(*s.match) : Json(nullptr)); }
+
+std::string log_status_json(const app::RuntimeSnapshot& s) { return text(Json{{"log", log_json(s.log)}}); }
 
 std::string status_json(const app::RuntimeSnapshot& s) {
   Json queues = Json::array();
@@ -57,9 +70,6 @@ std::string status_json(const app::RuntimeSnapshot& s) {
                       {"capacity", q.capacity},
                       {"pushed", q.pushed},
                       {"dropped", q.dropped}});
-  Json log = Json::array();
-  for (const app::LogLine& l : s.log) log.push_back({{"t_us", l.t_us}, {"level", l.level}, {"message", l.message}});
-
   Json j;
   j["seq"] = s.seq;
   j["t_us"] = s.t_us;
@@ -87,9 +97,12 @@ std::string status_json(const app::RuntimeSnapshot& s) {
   j["camera"] = s.camera;
   j["base"] = s.base;
   j["teleop_active"] = s.teleop_active;
-  j["log"] = std::move(log);
-  // Strings come from files and devices too: replace invalid UTF-8 rather than throw.
-  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+  j["frame"] = s.frame ? Json{{"width", s.frame->width}, {"height", s.frame->height}} : Json(nullptr);
+  j["frame_us"] = s.frame_us;
+  j["map"] = s.map;
+  j["run"] = s.run;
+  j["log"] = log_json(s.log);
+  return text(j);
 }
 
 std::shared_ptr<const std::string> StatusJsonCache::json_for(const std::shared_ptr<const app::RuntimeSnapshot>& snapshot) {

@@ -15,6 +15,12 @@ namespace evtr::web {
 /// Optional members (truth, match) are null when absent; non-finite numbers are null.
 std::string status_json(const app::RuntimeSnapshot& snapshot);
 
+/// The snapshot's `match` member alone (null before the first match): GET /api/live/curves.
+std::string match_status_json(const app::RuntimeSnapshot& snapshot);
+
+/// {"log": [...]}, the snapshot's recent warnings and errors: GET /api/log.
+std::string log_status_json(const app::RuntimeSnapshot& snapshot);
+
 /// Serialises each published snapshot once, however many requests and streams ask for it.
 /// Thread-safe: any thread may call json_for(); the mutex guards the cached pair and is held
 /// while a new snapshot is serialised, so no snapshot is serialised twice.
