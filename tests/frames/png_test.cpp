@@ -59,6 +59,25 @@ TEST_F(Png, WrittenAs8BitGrayWithActive255) {
   EXPECT_EQ(m.at<std::uint8_t>(0, 2), 255);
 }
 
+TEST_F(Png, EncodedInMemoryAsTheFileIsWritten) {
+  const BinaryFrame f = random_frame(41, 7, 5);
+  auto bytes = encode_frame_png(f.view());
+  ASSERT_TRUE(bytes.has_value()) << bytes.error().message;
+  const fs::path p = dir_ / "frame.png";
+  ASSERT_TRUE(write_frame_png(f.view(), p).has_value());
+  std::ifstream in(p, std::ios::binary);
+  const std::vector<std::uint8_t> file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(*bytes, file);
+  const cv::Mat m = cv::imdecode(*bytes, cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(m.type(), CV_8UC1);
+  for (int y = 0; y < f.height; ++y)
+    for (int x = 0; x < f.width; ++x)
+      ASSERT_EQ(m.at<std::uint8_t>(y, x), f.view().at(x, y) != 0 ? 255 : 0) << x << "," << y;
+  const auto empty = encode_frame_png(FrameView{0, 0, nullptr});
+  ASSERT_FALSE(empty.has_value());
+  EXPECT_EQ(empty.error().code, ErrorCode::invalid_argument);
+}
+
 TEST_F(Png, ExtensionDoesNotChooseTheFormat) {
   const BinaryFrame f = random_frame(16, 8, 2);
   const fs::path p = dir_ / "frame.bin";

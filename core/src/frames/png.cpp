@@ -13,21 +13,35 @@ namespace evtr {
 
 namespace {
 
-Result<void> write_gray8(const cv::Mat& image, const std::filesystem::path& path) {
-  // Encoded in memory, so the file is a PNG whatever its extension says, and I/O errors are ours.
+// Encoded in memory, so a file is a PNG whatever its extension says, and I/O errors are ours.
+Result<std::vector<std::uint8_t>> encode_gray8(const cv::Mat& image, const std::string& what) {
   std::vector<std::uint8_t> bytes;
   try {
-    if (!cv::imencode(".png", image, bytes))
-      return fail(ErrorCode::io, fmt::format("{}: cannot encode PNG", path.string()));
+    if (!cv::imencode(".png", image, bytes)) return fail(ErrorCode::io, fmt::format("{}: cannot encode PNG", what));
   } catch (const cv::Exception& e) {  // OpenCV throws; nothing may escape core
-    return fail(ErrorCode::io, fmt::format("{}: cannot encode PNG: {}", path.string(), e.what()));
+    return fail(ErrorCode::io, fmt::format("{}: cannot encode PNG: {}", what, e.what()));
   }
+  return bytes;
+}
+
+Result<void> write_gray8(const cv::Mat& image, const std::filesystem::path& path) {
+  auto bytes = encode_gray8(image, path.string());
+  if (!bytes) return std::unexpected(bytes.error());
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return fail(ErrorCode::io, fmt::format("{}: cannot open for writing", path.string()));
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  out.write(reinterpret_cast<const char*>(bytes->data()), static_cast<std::streamsize>(bytes->size()));
   out.close();
   if (!out) return fail(ErrorCode::io, fmt::format("{}: write failed", path.string()));
   return {};
+}
+
+cv::Mat frame_image(FrameView frame) {
+  cv::Mat image(frame.height, frame.width, CV_8UC1);
+  for (int y = 0; y < frame.height; ++y) {
+    auto* dst = image.ptr<std::uint8_t>(y);
+    for (int x = 0; x < frame.width; ++x) dst[x] = frame.at(x, y) != 0 ? 255 : 0;
+  }
+  return image;
 }
 
 }  // namespace
@@ -35,12 +49,13 @@ Result<void> write_gray8(const cv::Mat& image, const std::filesystem::path& path
 Result<void> write_frame_png(FrameView frame, const std::filesystem::path& path) {
   if (frame.width < 1 || frame.height < 1 || frame.data == nullptr)
     return fail(ErrorCode::invalid_argument, fmt::format("{}: cannot write an empty frame", path.string()));
-  cv::Mat image(frame.height, frame.width, CV_8UC1);
-  for (int y = 0; y < frame.height; ++y) {
-    auto* dst = image.ptr<std::uint8_t>(y);
-    for (int x = 0; x < frame.width; ++x) dst[x] = frame.at(x, y) != 0 ? 255 : 0;
-  }
-  return write_gray8(image, path);
+  return write_gray8(frame_image(frame), path);
+}
+
+Result<std::vector<std::uint8_t>> encode_frame_png(FrameView frame) {
+  if (frame.width < 1 || frame.height < 1 || frame.data == nullptr)
+    return fail(ErrorCode::invalid_argument, "cannot encode an empty frame");
+  return encode_gray8(frame_image(frame), "frame");
 }
 
 Result<BinaryFrame> read_frame_png(const std::filesystem::path& path) {
