@@ -20,6 +20,8 @@ find_package(nlohmann_json 3 REQUIRED)
 
 if(NOT EVTR_FUZZ)
   find_package(CLI11 REQUIRED)
+  # The operator server (web/): Debian's cpp-httplib 0.11, a compiled library with pkg-config.
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
   find_package(Threads REQUIRED)
   if(EVTR_BUILD_TESTS)
     find_package(GTest REQUIRED)

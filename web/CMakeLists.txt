@@ -1,10 +1,10 @@
-# evtr_web: the operator server's pure parts over the runtime (snapshot JSON, request parsing,
-# security checks, control arbitration). No plotting library (not evtr_eval); httplib comes with
-# the server itself.
+# evtr_web: the operator server over the runtime (cpp-httplib), and its pure parts: snapshot JSON,
+# request parsing, security checks, control arbitration. No plotting library (not evtr_eval).
 file(GLOB EVTR_WEB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(evtr_web STATIC ${EVTR_WEB_SOURCES})
 target_include_directories(evtr_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(evtr_web PUBLIC evtr_runtime PRIVATE fmt::fmt nlohmann_json::nlohmann_json evtr_warnings evtr_tuning)
+target_link_libraries(evtr_web PUBLIC evtr_runtime PRIVATE PkgConfig::HTTPLIB fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json
+  evtr_warnings evtr_tuning)
 
 # The page's files: assets/web (the page) and uPlot's built files from npm (web/node_modules,
 # installed by scripts/setup with `npm ci`), copied to <build>/share/evtr/web and installed to
