@@ -189,6 +189,12 @@ TEST(CommandRequest, TakeAndReleaseControl) {
   expect_400("release_control", R"({"force": true})", "force", "it takes no fields");
 }
 
+TEST(CommandRequest, AnEmptyKeyIsAnUnknownFieldOfTheBody) {
+  // Found by fuzz_request: a 400 must always name what is at fault.
+  expect_400("repeat_start", R"({"map": "smoke", "": false})", "body", "unknown field ''");
+  expect_400("pause", R"({"": 1})", "body", "unknown field ''");
+}
+
 TEST(CommandRequest, CommandsWithoutFieldsRefuseAny) {
   for (const std::string_view name : {"teach_stop", "pause", "resume", "abort", "estop", "reset"})
     expect_400(name, R"({"now": true})", "now", "it takes no fields");

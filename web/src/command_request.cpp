@@ -51,7 +51,8 @@ class Fields {
       if (!ok) {
         std::string list;
         for (const std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-        return bad(clip(key), fmt::format("{}: unknown field '{}' ({})", command_, clip(key),
+        // An empty key names no field a client could look for: the body is at fault then.
+        return bad(key.empty() ? "body" : clip(key), fmt::format("{}: unknown field '{}' ({})", command_, clip(key),
                                           list.empty() ? "it takes no fields" : "its fields: " + list));
       }
     }
