@@ -47,3 +47,15 @@ foreach(dir ${EVTR_TEST_DIRS})
     endif()
   endif()
 endforeach()
+
+# The operator page in a real browser (web/tests/browser_test.mjs: Debian's chromium driven by
+# playwright-core from web/node_modules) against `evtr serve --sim smoke`; it skips (77) with the
+# reason when chromium or playwright-core is missing. Its screenshot goes to <build>/screenshots.
+find_program(EVTR_NODE node)
+if(EVTR_NODE AND TARGET evtr)
+  add_test(NAME WebPage.OperatorSessionInChromium
+    COMMAND ${EVTR_NODE} ${PROJECT_SOURCE_DIR}/web/tests/browser_test.mjs $<TARGET_FILE:evtr> ${PROJECT_BINARY_DIR}/screenshots)
+  set_tests_properties(WebPage.OperatorSessionInChromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+else()
+  message(STATUS "  browser test: off (no node)")
+endif()

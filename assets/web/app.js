@@ -15,6 +15,7 @@ const page = {
   you: false,          // this tab holds control
   routeMap: "",        // the map whose nodes are drawn on the route
   routeNodes: [],
+  routeAt: 0,          // when they were loaded
   browseNodes: [],     // the map browser's map
   browseName: "",
   liveFrameUs: -1,
@@ -213,8 +214,10 @@ async function stream() {
           }
           if (!data) continue;
           if (!page.connected) setConnected(true);
-          if (event === "notice") showNotice(JSON.parse(data).notice || data);
-          else onSnapshot(JSON.parse(data));
+          const value = JSON.parse(data);
+          if (event === "notice") showNotice(typeof value === "string" ? value : value.notice || data);
+          else if (event === "control") onControl(value);
+          else if (event === "status") onSnapshot(value);
         }
       }
     } catch (e) {
@@ -232,24 +235,30 @@ const si = (x) => (x >= 1e6 ? fmt(x / 1e6, 2) + " M" : x >= 1e3 ? fmt(x / 1e3, 1
 function onSnapshot(s) {
   const prev = page.snap;
   page.snap = s;
-  page.you = !!(s.control && s.control.you);
+  if (s.control) onControl(s.control);  // /api/status has it; the stream sends it as its own event
   if (s.notice) showNotice(s.notice);
   $("state").textContent = s.state;
   $("state").dataset.state = s.state;
   $("reason").textContent = s.reason;
   $("reason").title = s.reason;
-  const c = s.control || {};
-  $("control").textContent = c.you ? "control: this tab" : c.holder ? "control: " + c.holder + (c.silent ? " (silent)" : "") : "control: nobody";
-  $("control").classList.toggle("you", !!c.you);
   updateControls();
   updateFigures(s);
   updateFrames(s);
   if (s.match) updateCurves(s.match);
   updateSeries(s, prev);
-  if (s.map && s.map !== page.routeMap) loadRoute(s.map);
+  // The route of the map (again every 2 s while a teach adds nodes to it).
+  if (s.map && (s.map !== page.routeMap || (s.nodes !== page.routeNodes.length && Date.now() - page.routeAt > 2000))) loadRoute(s.map);
   drawRoute($("route"), page.routeNodes, s);
   updateLog(s.log);
   if (!prev || prev.state !== s.state) refreshMaps();  // a teach that ended added a map
+}
+
+// Who holds control: {"holder": id or null, "silent": bool, "you": bool}.
+function onControl(c) {
+  page.you = !!c.you;
+  $("control").textContent = c.you ? "control: this tab" : c.holder ? "control: " + c.holder + (c.silent ? " (silent)" : "") : "control: nobody";
+  $("control").classList.toggle("you", !!c.you);
+  updateControls();
 }
 
 function updateControls() {
@@ -317,6 +326,11 @@ async function loadImage(img, path) {
   } catch (_) { /* the stream banner says when the server is gone */ }
 }
 
+// Axis numbers that fit: 12.5k, 1.2M, 0.05.
+const compact = (v) => (v === null ? "" : Math.abs(v) >= 1e6 ? (v / 1e6).toFixed(1) + "M" : Math.abs(v) >= 1e4 ? (v / 1e3).toFixed(0) + "k"
+  : Math.abs(v) >= 1e3 ? (v / 1e3).toFixed(1) + "k" : Number(v.toPrecision(3)).toString());
+const yAxis = (extra) => Object.assign({ stroke: "#8a94a3", grid: { stroke: "#2a313b" }, values: (u, vals) => vals.map(compact), size: 50 }, extra || {});
+
 const PALETTE = ["#4fa3ff", "#3ccf7a", "#f0b429", "#ff7ab6", "#a78bfa", "#2dd4bf", "#fb923c", "#e4e8ee", "#94a3b8"];
 
 function plotWidth(id) { return Math.max(200, $(id).clientWidth - 4); }
@@ -337,7 +351,7 @@ function updateCurves(m) {
     p = new uPlot({
       width: plotWidth("curves"), height: 200, series, legend: { show: true },
       scales: { x: { time: false } },
-      axes: [{ stroke: "#8a94a3", grid: { stroke: "#2a313b" }, label: "offset d (compressed columns)" }, { stroke: "#8a94a3", grid: { stroke: "#2a313b" } }],
+      axes: [{ stroke: "#8a94a3", grid: { stroke: "#2a313b" }, label: "offset d (compressed columns)" }, yAxis()],
       hooks: { draw: [(u) => {
         if (u.peak === null || u.peak === undefined) return;
         const x = u.valToPos(u.peak, "x", true);
@@ -364,8 +378,8 @@ function updateCurves(m) {
     w = new uPlot({
       width: plotWidth("weights"), height: 200,
       series: [{ label: "node" }, { label: "weight", stroke: "#3ccf7a", fill: "rgba(60,207,122,.35)", paths: uPlot.paths.bars({ size: [0.7, 40] }), points: { show: false } }],
-      scales: { x: { time: false } },
-      axes: [{ stroke: "#8a94a3", grid: { stroke: "#2a313b" }, label: "node" }, { stroke: "#8a94a3", grid: { stroke: "#2a313b" } }],
+      scales: { x: { time: false }, y: { range: (u, min, max) => [0, max > 0 ? max * 1.05 : 1] } },
+      axes: [{ stroke: "#8a94a3", grid: { stroke: "#2a313b" }, label: "node" }, yAxis()],
     }, wdata, $("weights"));
     page.plots.weights = w;
   } else w.setData(wdata);
@@ -388,8 +402,8 @@ function updateSeries(s, prev) {
       width: plotWidth("series"), height: 200,
       series: [{ label: "t (s)" }, { label: "offset (columns)", stroke: "#4fa3ff", scale: "off" }, { label: "XTE (cm)", stroke: "#f0b429", scale: "cm" }],
       scales: { x: { time: false } },
-      axes: [{ stroke: "#8a94a3", grid: { stroke: "#2a313b" } }, { scale: "off", stroke: "#4fa3ff", grid: { stroke: "#2a313b" } },
-             { scale: "cm", side: 1, stroke: "#f0b429", grid: { show: false } }],
+      axes: [{ stroke: "#8a94a3", grid: { stroke: "#2a313b" } }, yAxis({ scale: "off", stroke: "#4fa3ff" }),
+             yAxis({ scale: "cm", side: 1, stroke: "#f0b429", grid: { show: false } })],
     }, page.series, $("series"));
     page.plots.series = p;
   } else p.setData(page.series);
@@ -399,12 +413,12 @@ function updateSeries(s, prev) {
 // marked, the goal ringed, and the robot's odometry pose.
 async function loadRoute(name) {
   page.routeMap = name;
+  page.routeAt = Date.now();
   try {
     page.routeNodes = await getJson("/api/maps/" + encodeURIComponent(name) + "/nodes");
     $("route-cap").textContent = name + " · " + page.routeNodes.length + " nodes";
   } catch (_) {
-    page.routeNodes = [];  // a teach in progress has no nodes.csv to show yet
-    page.routeMap = "";
+    page.routeNodes = [];  // a teach that has only just started has no nodes to show yet
   }
 }
 

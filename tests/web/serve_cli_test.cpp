@@ -65,6 +65,8 @@ TEST(ServeCli, ServesUntilInterrupted) {
   ASSERT_NE(at, std::string::npos) << first;
   const std::string token = first.substr(at + 8);
   EXPECT_EQ(token.size(), 32u) << first;
+  // Then the URL that hands the token to the page in its fragment.
+  EXPECT_EQ(read_line(p), "  open http://127.0.0.1:" + std::to_string(port) + "/#token=" + token);
 
   httplib::Client c("127.0.0.1", port);
   c.set_read_timeout(10, 0);

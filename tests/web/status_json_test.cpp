@@ -31,6 +31,7 @@ app::RuntimeSnapshot full_snapshot() {
   s.allowed = {"pause", "abort", "estop", "set_param"};
   s.odometry = {36'239'000, Pose2{4.02, 1.37, 0.41}, 0.5, 0.02};
   s.truth = Pose2{4.0, 1.4, 0.42};
+  s.xte_m = 0.021;
   s.goal = 23;
   s.nodes = 88;
   s.laps = 3;

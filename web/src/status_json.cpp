@@ -81,6 +81,7 @@ std::string status_json(const app::RuntimeSnapshot& s) {
                    {"v_mps", s.odometry.v_mps},
                    {"w_radps", s.odometry.w_radps}};
   j["truth"] = s.truth ? pose_json(*s.truth) : Json(nullptr);
+  j["xte_m"] = s.xte_m ? Json(*s.xte_m) : Json(nullptr);
   j["goal"] = s.goal;
   j["nodes"] = s.nodes;
   j["laps"] = s.laps;
@@ -97,6 +98,8 @@ std::string status_json(const app::RuntimeSnapshot& s) {
   j["camera"] = s.camera;
   j["base"] = s.base;
   j["teleop_active"] = s.teleop_active;
+  j["match_age_s"] = s.match_age_s;
+  j["safety"] = s.safety;
   j["frame"] = s.frame ? Json{{"width", s.frame->width}, {"height", s.frame->height}} : Json(nullptr);
   j["frame_us"] = s.frame_us;
   j["map"] = s.map;

@@ -118,7 +118,8 @@ try {
   check(firstNode !== null, "the map's route is drawn");
   await page.mouse.click(box.x + (firstNode[0] * box.width) / firstNode[2], box.y + (firstNode[1] * box.height) / firstNode[3]);
   await until("a node's frame", async () => (await page.textContent("#node-info")).startsWith("node "), 5000);
-  check(await page.evaluate(() => document.querySelector("#node-frame").src.startsWith("blob:")), "clicking a node shows its stored frame");
+  await until("the node's frame", async () => page.evaluate(() => document.querySelector("#node-frame").src.startsWith("blob:")), 5000);
+  check(true, "clicking a node shows its stored frame");
 
   // The repeat (from node 0: no localisation creep in a test): state, corrections, the live frame.
   await page.selectOption("#repeat-map", "browser");

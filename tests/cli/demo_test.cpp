@@ -1,0 +1,35 @@
+// `evtr demo`, README's first command, as a user runs it: it serves the page (URL and token
+// first), teaches the smoke world, repeats it with event VT&R in real time, and ends with a
+// summary line; exit 0 on success.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <regex>
+#include <string>
+
+#include "run_cli.hpp"
+#include "temp_dir.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(DemoCli, TeachesRepeatsAndSumsUp) {
+  evtr::test::TempDir dir;
+  const auto r = evtr::test::run_cli("demo --port 0 --out '" + (dir / "demo").string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  // The URL and the token come first.
+  EXPECT_TRUE(std::regex_search(r.out, std::regex("^evtr serve: http://127\\.0\\.0\\.1:[0-9]+/ token [0-9a-f]{32}\n"))) << r.out;
+  EXPECT_NE(r.out.find("taught smoke: "), std::string::npos) << r.out;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.out, m, std::regex("demo: success .* mean cross-track error ([0-9.]+) cm .* ([0-9]+) corrections/s, match latency p50 ([0-9]+) us")))
+      << r.out;
+  EXPECT_LE(std::stod(m[1]), 5.0);
+  EXPECT_GT(std::stod(m[2]), 300.0);
+  EXPECT_TRUE(fs::exists(dir / "demo" / "maps" / "smoke" / "map.yaml"));
+  EXPECT_TRUE(fs::exists(dir / "demo" / "runs" / "smoke-1" / "result.json"));
+  EXPECT_TRUE(fs::exists(dir / "demo" / "runs" / "smoke-1" / "trajectory.png"));
+}
+
+}  // namespace
