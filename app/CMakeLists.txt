@@ -27,6 +27,11 @@ target_link_libraries(evtr PRIVATE evtr_eval evtr_runtime evtr_core evtr_hw CLI1
 include(GNUInstallDirs)
 file(RELATIVE_PATH EVTR_INSTALLED_WORLDS ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/evtr/worlds)
 target_compile_definitions(evtr PRIVATE EVTR_INSTALLED_WORLDS="${EVTR_INSTALLED_WORLDS}")
+# `evtr gui` when the GUI is built (EVTR_GUI and its packages; the configure summary says).
+if(TARGET evtr_ui)
+  target_link_libraries(evtr PRIVATE evtr_ui)
+  target_compile_definitions(evtr PRIVATE EVTR_HAVE_GUI=1)
+endif()
 install(TARGETS evtr RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/assets/worlds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/evtr/worlds FILES_MATCHING PATTERN "*.yaml")
 install(FILES ${PROJECT_SOURCE_DIR}/assets/config/default.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/evtr/config)

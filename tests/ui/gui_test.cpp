@@ -1,0 +1,179 @@
+// The GUI as people use it, on a virtual X display (Xvfb, Mesa's software OpenGL): `evtr gui
+// --screenshot` renders the whole window; without a display it says so in one line; and input
+// fed through ImGui's own state (io.MousePos, io.MouseDown, io.KeysDown) clicks "Start teach",
+// holds W to drive by teleop, stops the teach, starts a repeat of the new map and presses E-STOP,
+// while the runtime's snapshots show each step. Every panel must fit the 1280x800 window.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <set>
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "run_cli.hpp"
+#include "temp_dir.hpp"
+#include "xvfb.hpp"
+#include "evtr/app/runtime.hpp"
+#include "evtr/hw/sim/world.hpp"
+#include "evtr/ui/gui.hpp"
+
+namespace evtr::ui {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+TEST(Gui, ScreenshotIsTheWholeWindowAndNotBlank) {
+  test::Xvfb x;
+  if (x.display().empty()) GTEST_SKIP() << x.why();
+  test::TempDir dir;
+  const fs::path png = dir / "gui.png";
+  const auto r = test::run_command("DISPLAY=" + x.display() + " " + q(EVTR_CLI) + " gui --sim smoke --maps " + q(dir / "maps") +
+                                   " --runs " + q(dir / "runs") + " --screenshot " + q(png) + " --frames 12");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const cv::Mat img = cv::imread(png.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(img.empty()) << png;
+  EXPECT_EQ(img.cols, 1280);
+  EXPECT_EQ(img.rows, 800);
+  cv::Scalar mean, sd;
+  cv::meanStdDev(img, mean, sd);
+  EXPECT_GT(sd[0] + sd[1] + sd[2], 15.0) << "a blank window";
+  // The E-STOP button is there, red (BGR), in the top right corner.
+  int red = 0;
+  for (int y = 0; y < 58; ++y)
+    for (int xx = 1280 - 240; xx < 1280; ++xx) {
+      const auto& p = img.at<cv::Vec3b>(y, xx);
+      if (p[2] > 150 && p[1] < 60 && p[0] < 60) ++red;
+    }
+  EXPECT_GT(red, 3000) << "no red E-STOP button in the header";
+}
+
+TEST(Gui, WithoutADisplayItSaysSoInOneLine) {
+  test::TempDir dir;
+  const auto r = test::run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + q(EVTR_CLI) + " gui --sim smoke --maps " + q(dir / "maps") +
+                                   " --runs " + q(dir / "runs") + " --screenshot " + q(dir / "x.png") + " --frames 2");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("no display"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "x.png"));
+}
+
+TEST(Gui, ScriptErrorsNameTheLine) {
+  auto bad = parse_script("click Start teach\npress q\n", "s.txt");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("s.txt:2: unknown key 'q'"), std::string::npos) << bad.error().message;
+  auto bad_state = parse_script("# comment\n\nuntil state flying 3\n", "s.txt");
+  ASSERT_FALSE(bad_state);
+  EXPECT_NE(bad_state.error().message.find("s.txt:3:"), std::string::npos);
+  auto ok = parse_script("click E-STOP   # stop\nuntil nodes 5 20\nwait 0.5\nscreenshot a b.png\n", "s.txt");
+  ASSERT_TRUE(ok) << ok.error().message;
+  ASSERT_EQ(ok->size(), 4u);
+  EXPECT_EQ((*ok)[0].arg, "E-STOP");
+  EXPECT_EQ((*ok)[1].value, 5.0);
+  EXPECT_EQ((*ok)[1].timeout_s, 20.0);
+  EXPECT_EQ((*ok)[3].arg, "a b.png");
+}
+
+TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
+  test::Xvfb x;
+  if (x.display().empty()) GTEST_SKIP() << x.why();
+  ::setenv("DISPLAY", x.display().c_str(), 1);
+  test::TempDir dir;
+  auto world = sim::load_world(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml");
+  ASSERT_TRUE(world) << world.error().message;
+  app::RuntimeOptions ro;
+  ro.devices = {app::DeviceSpec::Kind::sim, "smoke", "", {}};
+  ro.world = std::move(*world);
+  ro.maps = dir / "maps";
+  ro.runs = dir / "runs";
+  ro.teach.sync = false;
+  app::SteadyClock clock;
+  auto rt = app::Runtime::make(app::Config{}, std::move(ro), clock);
+  ASSERT_TRUE(rt) << rt.error().message;
+
+  auto script = parse_script(R"(
+    click Start teach
+    until state teaching 10
+    press w
+    until teleop 5
+    until nodes 4 15
+    release w
+    frames 3
+    click Stop teach
+    until state idle 10
+    click Start repeat
+    until state repeating 20
+    click E-STOP
+    until state estop 5
+    screenshot )" + (dir / "end.png").string() + "\n",
+                             "test");
+  ASSERT_TRUE(script) << script.error().message;
+
+  GuiOptions o;
+  o.script = std::move(*script);
+  o.devices = "--source sim:smoke --base sim";
+  o.config_path = dir / "cfg.yaml";
+  std::uint64_t frames = 0;
+  bool teleop_while_teaching = false, saw_repeating = false, saw_idle_after_teach = false;
+  std::size_t max_teach_nodes = 0;
+  std::set<std::string> clipped;
+  bool state_line = false, estop_button = false;
+  std::string last_state_line;
+  const auto t0 = std::chrono::steady_clock::now();
+  o.on_frame = [&](const FrameReport& f) {
+    ++frames;
+    const auto& s = *f.snapshot;
+    if (s.state == MissionState::teaching) {
+      max_teach_nodes = std::max(max_teach_nodes, s.nodes);
+      teleop_while_teaching = teleop_while_teaching || s.teleop_active;
+    }
+    if (s.state == MissionState::idle && max_teach_nodes > 0) saw_idle_after_teach = true;
+    if (s.state == MissionState::repeating) saw_repeating = true;
+    if (f.frame > 2) {
+      EXPECT_EQ(f.width, 1280);
+      EXPECT_EQ(f.height, 800);
+      for (const WindowReport& w : f.windows)
+        if (w.scroll_max_x > 0.0f || w.scroll_max_y > 0.0f || w.x < 0 || w.y < 0 || w.x + w.w > 1280.5f || w.y + w.h > 800.5f)
+          clipped.insert(w.name);
+    }
+    for (const ItemReport& i : f.items) {
+      state_line = state_line || (i.label == "state line" && i.w > 100 && i.enabled);
+      estop_button = estop_button || (i.label == "E-STOP" && i.enabled && i.y + i.h <= 60.0f);
+    }
+    last_state_line = f.state_line;
+    return frames < 5000;
+  };
+  auto ran = run_gui(**rt, o);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(ran) << ran.error().message << "\nlast state line: " << last_state_line;
+
+  EXPECT_TRUE(teleop_while_teaching) << "holding W never put a teleop command in force";
+  EXPECT_GE(max_teach_nodes, 4u);
+  EXPECT_TRUE(saw_idle_after_teach);
+  EXPECT_TRUE(saw_repeating);
+  EXPECT_EQ((*rt)->snapshot()->state, MissionState::estop);
+  const auto maps = (*rt)->maps();
+  ASSERT_EQ(maps.size(), 1u);
+  EXPECT_EQ(maps[0].name, "map-1");  // the name the Teach panel offered
+  EXPECT_GE(maps[0].nodes, 4u);
+  EXPECT_TRUE(maps[0].error.empty()) << maps[0].error;
+  EXPECT_TRUE(state_line);
+  EXPECT_TRUE(estop_button);
+  EXPECT_NE(last_state_line.find("ESTOP"), std::string::npos) << last_state_line;
+  EXPECT_TRUE(clipped.empty()) << "clipped or scrolling: " << *clipped.begin();
+  // The frame cap: no more than 60 frames a second even though Xvfb has no vsync.
+  EXPECT_LE(static_cast<double>(frames) / wall_s, 64.0) << frames << " frames in " << wall_s << " s";
+  const cv::Mat img = cv::imread((dir / "end.png").string(), cv::IMREAD_COLOR);
+  EXPECT_EQ(img.cols, 1280);
+  (*rt)->shutdown();
+}
+
+}  // namespace
+}  // namespace evtr::ui
