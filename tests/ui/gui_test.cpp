@@ -81,22 +81,49 @@ TEST(Gui, ScriptErrorsNameTheLine) {
   EXPECT_EQ((*ok)[3].arg, "a b.png");
 }
 
-TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
-  test::Xvfb x;
-  if (x.display().empty()) GTEST_SKIP() << x.why();
-  ::setenv("DISPLAY", x.display().c_str(), 1);
-  test::TempDir dir;
+std::unique_ptr<app::Runtime> smoke_runtime(const test::TempDir& dir, const app::Clock& clock) {
   auto world = sim::load_world(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml");
-  ASSERT_TRUE(world) << world.error().message;
+  EXPECT_TRUE(world) << (world ? "" : world.error().message);
+  if (!world) return nullptr;
   app::RuntimeOptions ro;
   ro.devices = {app::DeviceSpec::Kind::sim, "smoke", "", {}};
   ro.world = std::move(*world);
   ro.maps = dir / "maps";
   ro.runs = dir / "runs";
   ro.teach.sync = false;
-  app::SteadyClock clock;
   auto rt = app::Runtime::make(app::Config{}, std::move(ro), clock);
-  ASSERT_TRUE(rt) << rt.error().message;
+  EXPECT_TRUE(rt) << (rt ? "" : rt.error().message);
+  return rt ? std::move(*rt) : nullptr;
+}
+
+// Idle (nothing runs, no input), the window redraws a few times a second, not at 60 Hz.
+TEST(Gui, IdleWindowDrawsAFewFramesASecond) {
+  test::Xvfb x;
+  if (x.display().empty()) GTEST_SKIP() << x.why();
+  ::setenv("DISPLAY", x.display().c_str(), 1);
+  test::TempDir dir;
+  app::SteadyClock clock;
+  auto rt = smoke_runtime(dir, clock);
+  ASSERT_TRUE(rt);
+  GuiOptions o;
+  o.frames = 8;
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(run_gui(*rt, o));
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // 8 frames at 4 Hz take 1.75 s after the first; the maps listing at the start may run a
+  // frame or two at 60 Hz.
+  EXPECT_GE(s, 1.2) << "8 idle frames in " << s << " s: not capped";
+  EXPECT_LE(s, 5.0);
+}
+
+TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
+  test::Xvfb x;
+  if (x.display().empty()) GTEST_SKIP() << x.why();
+  ::setenv("DISPLAY", x.display().c_str(), 1);
+  test::TempDir dir;
+  app::SteadyClock clock;
+  auto rt = smoke_runtime(dir, clock);
+  ASSERT_TRUE(rt);
 
   auto script = parse_script(R"(
     click Start teach
@@ -141,7 +168,10 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
       EXPECT_EQ(f.height, 800);
       for (const WindowReport& w : f.windows)
         if (w.scroll_max_x > 0.0f || w.scroll_max_y > 0.0f || w.x < 0 || w.y < 0 || w.x + w.w > 1280.5f || w.y + w.h > 800.5f)
-          clipped.insert(w.name);
+          clipped.insert(w.name + " (scroll " + std::to_string(static_cast<int>(w.scroll_max_x)) + "," +
+                         std::to_string(static_cast<int>(w.scroll_max_y)) + " at " + std::to_string(static_cast<int>(w.x)) + "," +
+                         std::to_string(static_cast<int>(w.y)) + " size " + std::to_string(static_cast<int>(w.w)) + "x" +
+                         std::to_string(static_cast<int>(w.h)) + ")");
     }
     for (const ItemReport& i : f.items) {
       state_line = state_line || (i.label == "state line" && i.w > 100 && i.enabled);
@@ -150,7 +180,7 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
     last_state_line = f.state_line;
     return frames < 5000;
   };
-  auto ran = run_gui(**rt, o);
+  auto ran = run_gui(*rt, o);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(ran) << ran.error().message << "\nlast state line: " << last_state_line;
 
@@ -158,8 +188,8 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   EXPECT_GE(max_teach_nodes, 4u);
   EXPECT_TRUE(saw_idle_after_teach);
   EXPECT_TRUE(saw_repeating);
-  EXPECT_EQ((*rt)->snapshot()->state, MissionState::estop);
-  const auto maps = (*rt)->maps();
+  EXPECT_EQ(rt->snapshot()->state, MissionState::estop);
+  const auto maps = rt->maps();
   ASSERT_EQ(maps.size(), 1u);
   EXPECT_EQ(maps[0].name, "map-1");  // the name the Teach panel offered
   EXPECT_GE(maps[0].nodes, 4u);
@@ -167,12 +197,14 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   EXPECT_TRUE(state_line);
   EXPECT_TRUE(estop_button);
   EXPECT_NE(last_state_line.find("ESTOP"), std::string::npos) << last_state_line;
-  EXPECT_TRUE(clipped.empty()) << "clipped or scrolling: " << *clipped.begin();
+  std::string names;
+  for (const std::string& n : clipped) names += " " + n;
+  EXPECT_TRUE(clipped.empty()) << "clipped or scrolling:" << names;
   // The frame cap: no more than 60 frames a second even though Xvfb has no vsync.
   EXPECT_LE(static_cast<double>(frames) / wall_s, 64.0) << frames << " frames in " << wall_s << " s";
   const cv::Mat img = cv::imread((dir / "end.png").string(), cv::IMREAD_COLOR);
   EXPECT_EQ(img.cols, 1280);
-  (*rt)->shutdown();
+  rt->shutdown();
 }
 
 }  // namespace

@@ -11,9 +11,7 @@
 namespace evtr::ui {
 namespace {
 
-int ticks_inside(double lo, double hi, double step) {
-  return static_cast<int>(std::floor(hi / step) - std::ceil(lo / step)) + 1;
-}
+double ticks_inside(double lo, double hi, double step) { return std::floor(hi / step) - std::ceil(lo / step) + 1.0; }
 
 TEST(PlotTicks, SmallestStepOfTheSeriesThatFitsAndOnlyTicksInside) {
   const std::vector<std::pair<double, double>> ranges = {
@@ -29,7 +27,7 @@ TEST(PlotTicks, SmallestStepOfTheSeriesThatFitsAndOnlyTicksInside) {
       for (int k = -12; k <= 12 && want == 0.0; ++k)
         for (double m : {1.0, 2.0, 5.0}) {
           const double s = m * std::pow(10.0, k);
-          if (s >= (hi - lo) / (max_ticks - 1) * 0.999999 && ticks_inside(lo, hi, s) <= max_ticks) {
+          if (ticks_inside(lo, hi, s) <= static_cast<double>(max_ticks)) {
             want = s;
             break;
           }

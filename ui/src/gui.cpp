@@ -519,6 +519,7 @@ Result<void> run_gui(app::Runtime& runtime, const GuiOptions& options) {
   style.FrameRounding = 2.0f;
   style.WindowPadding = {6, 5};
   style.ItemSpacing = {6, 4};
+  style.WindowMinSize = {16, 16};  // the status bar is thinner than the default 32
   session.glfw_backend = ImGui_ImplGlfw_InitForOpenGL(window, true);
   session.gl_backend = ImGui_ImplOpenGL3_Init("#version 330 core");
   if (!session.glfw_backend || !session.gl_backend)

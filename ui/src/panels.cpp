@@ -62,8 +62,24 @@ std::string describe(const app::RuntimeSnapshot& s) {
   }
   if (s.command.v_mps != 0.0 || s.command.w_radps != 0.0)
     what += fmt::format(", driving {:.2f} m/s {:+.2f} rad/s", s.command.v_mps, s.command.w_radps);
-  if (!s.reason.empty()) what += " -- " + s.reason;
   return what;
+}
+
+// `text` cut to `width` pixels with "..." (the whole text is the item's tooltip).
+void text_fit(const std::string& text, float width, const ImVec4* colour = nullptr) {
+  std::string t = text;
+  if (ImGui::CalcTextSize(t.c_str()).x > width) {
+    std::size_t lo = 0, hi = t.size();
+    while (lo + 1 < hi) {  // the longest prefix that fits with the ellipsis
+      const std::size_t mid = (lo + hi) / 2;
+      if (ImGui::CalcTextSize((t.substr(0, mid) + "...").c_str()).x <= width) lo = mid;
+      else hi = mid;
+    }
+    t = t.substr(0, lo) + "...";
+  }
+  if (colour) ImGui::TextColored(*colour, "%s", t.c_str());
+  else ImGui::TextUnformatted(t.c_str());
+  if (t != text && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", text.c_str());
 }
 
 std::string base_label(const char* label) {
@@ -110,13 +126,13 @@ bool GuiApp::begin_panel(const char* name, const ImVec2& pos, const ImVec2& size
 }
 
 void GuiApp::layout(const ImVec2& d) {
-  const float header_h = 58.0f, status_h = 24.0f;
+  const float header_h = 64.0f, status_h = 24.0f;
   const float mid_y = header_h, mid_h = d.y - header_h - status_h;
-  const float left_w = std::floor(d.x * 0.235f), center_w = std::floor(d.x * 0.43f);
+  const float left_w = std::floor(d.x * 0.25f), center_w = std::floor(d.x * 0.42f);
   const float right_x = left_w + center_w, right_w = d.x - right_x;
   header_ = {{0, 0}, {d.x, header_h}};
   status_ = {{0, d.y - status_h}, {d.x, status_h}};
-  const float src_h = std::floor(mid_h * 0.27f), teach_h = std::floor(mid_h * 0.36f);
+  const float src_h = std::floor(mid_h * 0.32f), teach_h = std::floor(mid_h * 0.31f);
   sources_ = {{0, mid_y}, {left_w, src_h}};
   teach_ = {{0, mid_y + src_h}, {left_w, teach_h}};
   params_ = {{0, mid_y + src_h + teach_h}, {left_w, mid_h - src_h - teach_h}};
@@ -141,7 +157,7 @@ void GuiApp::frame(double now_s) {
   request_map(selected_map_);
   if (!snap_->map.empty() && snap_->state != MissionState::teaching) request_map(snap_->map);
   teleop(now_s);
-  state_line_ = upper(to_string(snap_->state)) + "  " + describe(*snap_);
+  state_line_ = upper(to_string(snap_->state)) + "  " + describe(*snap_) + (snap_->reason.empty() ? "" : " -- " + snap_->reason);
 
   display_ = ImGui::GetIO().DisplaySize;
   layout(display_);
@@ -159,27 +175,28 @@ void GuiApp::header_panel() {
   begin_panel("##header", header_.pos, header_.size, false);
   const float estop_w = 150.0f, reset_w = 70.0f;
   ImGui::BeginGroup();
-  ImGui::TextColored(state_colour(snap_->state), "%s", upper(to_string(snap_->state)).c_str());
-  note_item("##state", true);
+  const float width = header_.size.x - estop_w - reset_w - 36.0f;
+  const std::string state = upper(to_string(snap_->state));
+  ImGui::TextColored(state_colour(snap_->state), "%s", state.c_str());
   ImGui::SameLine();
-  const float wrap = ImGui::GetContentRegionAvail().x - estop_w - reset_w - 24.0f;
-  ImGui::PushTextWrapPos(ImGui::GetCursorPosX() + wrap);
-  ImGui::TextUnformatted(describe(*snap_).c_str());
-  ImGui::PopTextWrapPos();
+  text_fit(describe(*snap_), width - ImGui::CalcTextSize(state.c_str()).x - 8.0f);
   note_item("state line", true);
-  if (drives()) {
-    ImGui::TextColored(kGreen, "Control: this window drives");
-  } else {
-    ImGui::TextColored(kAmber, "Control: %s drives (this window watches; e-stop works from here)", options_.control()->c_str());
-  }
+  // Why: the mission's reason, or the last run's outcome between runs.
+  if (snap_->reason.empty()) ImGui::TextDisabled("no reason reported");
+  else text_fit(snap_->reason, width);
+  note_item("reason", true);
+  const std::string control = drives() ? "Control: this window drives"
+                                       : "Control: " + *options_.control() + " drives (this window watches; e-stop works from here)";
+  const ImVec4 control_colour = drives() ? kGreen : kAmber;
+  text_fit(control, width * 0.45f, &control_colour);
   note_item("control", true);
   if (!last_refusal_.empty()) {
     ImGui::SameLine();
-    ImGui::TextColored(kRed, "  last refusal: %s", last_refusal_.c_str());
+    text_fit("last refusal: " + last_refusal_, width * 0.55f - 8.0f, &kRed);
   }
   ImGui::EndGroup();
 
-  ImGui::SetCursorPos({header_.size.x - estop_w - reset_w - 18.0f, 6.0f});
+  ImGui::SetCursorPos({header_.size.x - estop_w - reset_w - 18.0f, 8.0f});
   ImGui::BeginDisabled(!allowed("reset") || !drives());
   const bool reset = ImGui::Button("Reset", {reset_w, 44.0f});
   ImGui::EndDisabled();
@@ -200,13 +217,15 @@ void GuiApp::header_panel() {
 void GuiApp::sources_panel() {
   begin_panel("Sources", sources_.pos, sources_.size);
   const auto& s = *snap_;
-  ImGui::TextDisabled("%s", options_.devices.c_str());
+  const float w = ImGui::GetContentRegionAvail().x;
+  text_fit(options_.devices, w, &kGrey);
   const bool cam_ok = s.camera.find("ok") != std::string::npos;
-  ImGui::TextColored(cam_ok ? kGreen : kGrey, "camera: %s", s.camera.empty() ? "not connected (no run)" : s.camera.c_str());
+  text_fit("camera: " + (s.camera.empty() ? std::string("not connected (no run)") : s.camera), w, cam_ok ? &kGreen : &kGrey);
   ImGui::Text("  %.2f Mev/s, %.0f frames/s", s.event_rate_hz * 1e-6, s.frame_rate_hz);
   const bool base_ok = s.base.find("ok") != std::string::npos;
-  ImGui::TextColored(base_ok ? kGreen : kGrey, "base: %s", s.base.empty() ? "not connected (no run)" : s.base.c_str());
-  ImGui::Text("  odometry %.2f m/s %+.2f rad/s; battery: not reported", s.odometry.v_mps, s.odometry.w_radps);
+  text_fit("base: " + (s.base.empty() ? std::string("not connected (no run)") : s.base), w, base_ok ? &kGreen : &kGrey);
+  ImGui::Text("  odometry %.2f m/s %+.2f rad/s", s.odometry.v_mps, s.odometry.w_radps);
+  ImGui::TextDisabled("  battery: not reported by this base");
   ImGui::Text("real-time factor %.2f", s.realtime_factor);
   if (ImGui::BeginTable("queues", 4, ImGuiTableFlags_SizingStretchProp | ImGuiTableFlags_RowBg)) {
     ImGui::TableSetupColumn("queue");
@@ -252,22 +271,22 @@ void GuiApp::teach_panel() {
   ImGui::SameLine();
   if (s.state == MissionState::teaching) ImGui::TextColored(kGreen, "%zu nodes", s.nodes);
   else ImGui::TextDisabled("not teaching");
-  ImGui::Separator();
-  ImGui::TextUnformatted("Teleop: arrows or WASD (hold)");
+  ImGui::TextWrapped("Teleop: hold arrows or WASD, or a gamepad's LB (dead-man) and the sticks");
   if (pad_) {
     const bool held = pad_->buttons[kDeadmanButton] == GLFW_PRESS;
     ImGui::TextColored(held ? kGreen : kGrey, "gamepad %s: LB %s", pad_name_.c_str(), held ? "held (sticks drive)" : "released");
   } else {
-    ImGui::TextDisabled("gamepad: none (LB dead-man, left stick, right stick)");
+    ImGui::TextDisabled("gamepad: none connected");
   }
   const bool can = allowed("teleop");
   ImGui::TextColored(intent_.active ? kGreen : kGrey, "asking %.2f m/s %+.2f rad/s%s", intent_.v_mps, intent_.w_radps,
                      intent_.active && !can ? " (teleop not allowed now)" : "");
-  ImGui::TextColored(s.teleop_active ? kGreen : kGrey, "teleop %s; %llu sent (20 Hz while held)",
+  ImGui::TextColored(s.teleop_active ? kGreen : kGrey, "teleop %s; %llu sent, 20 Hz held",
                      s.teleop_active ? "in force" : "not in force", static_cast<unsigned long long>(repeater_.sent()));
   const auto& lim = config_.control.limits;
-  ImGui::TextDisabled("limits: teleop %.2f m/s %.2f rad/s; base %.1f m/s %.1f rad/s %.1f m/s^2", teleop_limits_.v_max_mps,
-                      teleop_limits_.w_max_radps, lim.v_max_mps, lim.w_max_radps, lim.a_max_mps2);
+  text_fit(fmt::format("limits {:.2f} m/s {:.2f} rad/s (base {:.1f} m/s {:.1f} rad/s {:.1f} m/s^2)", teleop_limits_.v_max_mps,
+                       teleop_limits_.w_max_radps, lim.v_max_mps, lim.w_max_radps, lim.a_max_mps2),
+           ImGui::GetContentRegionAvail().x, &kGrey);
   ImGui::End();
 }
 
@@ -317,7 +336,6 @@ void GuiApp::repeat_panel() {
   const auto& s = *snap_;
   const bool may = drives();
   ImGui::Text("map: %s", selected_map_.empty() ? "(none: teach one, or pick one in Maps)" : selected_map_.c_str());
-  ImGui::SameLine();
   ImGui::SetNextItemWidth(100);
   ImGui::Combo("method", &method_, kMethods, 3);
   ImGui::SameLine();
@@ -327,8 +345,9 @@ void GuiApp::repeat_panel() {
   ImGui::SetNextItemWidth(60);
   ImGui::InputFloat("m/s", &speed_mps_, 0.0f, 0.0f, "%.2f");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("repeat speed (0: the teach's)");
-  ImGui::Checkbox("global localisation", &global_localisation_);
   ImGui::SameLine();
+  ImGui::Checkbox("global localisation", &global_localisation_);
+  note_item("global localisation", true);
   if (button("Start repeat", may && allowed("repeat_start") && !selected_map_.empty())) {
     app::RepeatStartCommand c;
     c.map = selected_map_;
@@ -386,7 +405,7 @@ void GuiApp::repeat_panel() {
 
   // Every candidate's correlation curve, the chosen peak as a vertical line.
   PlotSpec corr;
-  corr.x_label = "offset d, compressed columns (curves: window nodes; yellow: best, line: its peak)";
+  corr.x_label = "offset d (compressed columns); yellow: best node, line: its peak";
   if (s.match && s.match->curves.candidates > 0) {
     const auto& c = s.match->curves;
     const std::size_t bi = s.match->correction.best_node;
@@ -485,6 +504,7 @@ void GuiApp::map_panel() {
   ImGui::EndChild();
 
   std::shared_ptr<const LoadedMap> map = loaded(selected_map_);
+  if (map && selected_node_ < 0 && !map->map.nodes.empty()) selected_node_ = 0;  // a new map shows its first node
   const float info_h = 118.0f;
   const ImVec2 canvas_size{ImGui::GetContentRegionAvail().x, ImGui::GetContentRegionAvail().y - info_h};
   const ImVec2 origin = ImGui::GetCursorScreenPos();
@@ -538,10 +558,16 @@ void GuiApp::map_panel() {
     if (selected_node_ >= 0 && static_cast<std::size_t>(selected_node_) < pts.size())
       dl->AddCircle(pts[static_cast<std::size_t>(selected_node_)], 6.0f, IM_COL32(255, 255, 255, 255), 16, 2.0f);
     dl->AddText({origin.x + 4, origin.y + 2}, IM_COL32(160, 160, 170, 255),
-                fmt::format("{}: {} nodes ({} turning, orange rings), {:.1f} m; click a node", map->name, nodes.size(), map->turning,
+                fmt::format("{}: {} nodes, {} turning (orange rings), {:.1f} m", map->name, nodes.size(), map->turning,
                             map->map.length_m()).c_str());
+    dl->AddText({origin.x + 4, origin.y + 2 + ImGui::GetFontSize()}, IM_COL32(120, 120, 130, 255),
+                "click a node for its frame and pose; ring: the goal");
   } else {
-    const char* msg = selected_map_.empty() ? "no map selected" : (map ? map->error.c_str() : "loading...");
+    const bool teaching_it = snap_->state == MissionState::teaching && snap_->map == selected_map_;
+    const char* msg = selected_map_.empty() ? "no map selected"
+                      : teaching_it         ? "being taught: its route shows when the teach ends"
+                      : map                 ? map->error.c_str()
+                                            : "loading...";
     dl->AddText({origin.x + 6, origin.y + 6}, IM_COL32(160, 160, 170, 255), msg);
   }
 
@@ -584,11 +610,14 @@ void GuiApp::log_panel() {
 }
 
 void GuiApp::status_bar() {
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, {6.0f, 3.0f});
   begin_panel("##status", status_.pos, status_.size, false);
+  ImGui::PopStyleVar();
   const auto& s = *snap_;
-  ImGui::Text("frame %.2f ms  %.0f Hz (%s)   snapshot #%llu  t %.1f s   maps %s   %s", frame_ms_, rate_hz_,
-              busy_mode_ ? "active: 60 Hz cap" : "idle: 4 Hz", static_cast<unsigned long long>(s.seq),
-              static_cast<double>(s.t_us) * 1e-6, rt_.maps_dir().string().c_str(), s.run.empty() ? "" : ("run " + s.run).c_str());
+  text_fit(fmt::format("frame {:.2f} ms  {:.0f} Hz ({})   snapshot #{}  t {:.1f} s   maps {}   {}", frame_ms_, rate_hz_,
+                       busy_mode_ ? "active: 60 Hz cap" : "idle: 4 Hz", s.seq, static_cast<double>(s.t_us) * 1e-6,
+                       rt_.maps_dir().string(), s.run.empty() ? "" : "run " + s.run),
+           ImGui::GetContentRegionAvail().x);
   note_item("status", true);
   ImGui::End();
 }

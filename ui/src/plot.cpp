@@ -19,9 +19,11 @@ Ticks nice_ticks(double lo, double hi, int max_ticks) {
   // The smallest step of the 1-2-5 series that puts at most max_ticks ticks inside the range.
   const double raw = (hi - lo) / static_cast<double>(max_ticks - 1);
   const auto fits = [&](double s) { return std::floor(hi / s) - std::ceil(lo / s) + 1.0 <= static_cast<double>(max_ticks); };
-  double base = std::pow(10.0, std::floor(std::log10(raw)));
+  // From a decade below the raw step: with few ticks, a step under it can still fit (0.5 for
+  // [-0.37, 0.81] and two ticks).
+  double base = std::pow(10.0, std::floor(std::log10(raw)) - 1.0);
   double step = 0.0;
-  for (int guard = 0; guard < 8 && step == 0.0; ++guard, base *= 10.0) {
+  for (int guard = 0; guard < 9 && step == 0.0; ++guard, base *= 10.0) {
     for (double m : {1.0, 2.0, 5.0}) {
       if (fits(m * base)) {
         step = m * base;
