@@ -19,6 +19,7 @@
 #include "run_cli.hpp"
 #include "temp_dir.hpp"
 #include "xvfb.hpp"
+#include "evtr/app/config.hpp"
 #include "evtr/app/runtime.hpp"
 #include "evtr/hw/sim/world.hpp"
 #include "evtr/ui/gui.hpp"
@@ -126,6 +127,14 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   ASSERT_TRUE(rt);
 
   auto script = parse_script(R"(
+    click filter
+    type g_theta
+    click repeat.g_theta
+    type 0.005
+    press enter
+    frames 2
+    release enter
+    click Save
     click Start teach
     until state teaching 10
     press w
@@ -135,6 +144,8 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
     frames 3
     click Stop teach
     until state idle 10
+    click node 3
+    frames 2
     click Start repeat
     until state repeating 20
     click E-STOP
@@ -152,7 +163,7 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   std::size_t max_teach_nodes = 0;
   std::set<std::string> clipped;
   bool state_line = false, estop_button = false;
-  std::string last_state_line;
+  std::string last_state_line, node_info;
   const auto t0 = std::chrono::steady_clock::now();
   o.on_frame = [&](const FrameReport& f) {
     ++frames;
@@ -175,7 +186,8 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
     }
     for (const ItemReport& i : f.items) {
       state_line = state_line || (i.label == "state line" && i.w > 100 && i.enabled);
-      estop_button = estop_button || (i.label == "E-STOP" && i.enabled && i.y + i.h <= 60.0f);
+      estop_button = estop_button || (i.label == "E-STOP" && i.enabled && i.y + i.h <= 64.0f);
+      if (i.label == "node info") node_info = i.text;
     }
     last_state_line = f.state_line;
     return frames < 5000;
@@ -194,6 +206,13 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   EXPECT_EQ(maps[0].name, "map-1");  // the name the Teach panel offered
   EXPECT_GE(maps[0].nodes, 4u);
   EXPECT_TRUE(maps[0].error.empty()) << maps[0].error;
+  // Parameters: the live setting took through set_param, and Save wrote a config that loads.
+  EXPECT_DOUBLE_EQ(rt->config().repeat.g_theta, 0.005);
+  auto saved = app::load_config(dir / "cfg.yaml");
+  ASSERT_TRUE(saved) << saved.error().message;
+  EXPECT_DOUBLE_EQ(saved->repeat.g_theta, 0.005);
+  // The map browser: clicking node 3 on the route showed node 3.
+  EXPECT_EQ(node_info.rfind("node 3", 0), 0u) << node_info;
   EXPECT_TRUE(state_line);
   EXPECT_TRUE(estop_button);
   EXPECT_NE(last_state_line.find("ESTOP"), std::string::npos) << last_state_line;

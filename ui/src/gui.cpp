@@ -342,6 +342,7 @@ int key_code(const std::string& k) {
   if (k == "a") return GLFW_KEY_A;
   if (k == "s") return GLFW_KEY_S;
   if (k == "d") return GLFW_KEY_D;
+  if (k == "enter") return GLFW_KEY_ENTER;
   return GLFW_KEY_SPACE;
 }
 
@@ -354,12 +355,14 @@ class ScriptRunner {
   bool done() const noexcept { return i_ >= steps_.size(); }
 
   // Overrides the mouse and the held keys (after the backend's NewFrame, before ImGui's).
-  void feed(ImGuiIO& io) const {
+  void feed(ImGuiIO& io) {
     if (!active()) return;
     io.MousePos = mouse_;
     io.MouseDown[0] = mouse_down_;
     for (int k : held_) io.KeysDown[k] = true;
     for (int k : released_) io.KeysDown[k] = false;
+    if (!typing_.empty()) io.AddInputCharactersUTF8(typing_.c_str());
+    typing_.clear();
   }
 
   // Advances after a frame; returns an error when a step fails.
@@ -382,6 +385,8 @@ class ScriptRunner {
         case ScriptStep::Kind::click: {
           const auto it = std::find_if(report.items.begin(), report.items.end(), [&](const ItemReport& x) { return x.label == s.arg; });
           if (phase_ == 0) {
+            // Aim at the item as drawn in a frame after the steps before took effect (a filter typed).
+            if (report.frame <= f0_) return {};
             if (it == report.items.end() || !it->enabled) {
               if (waited > 5.0)
                 return fail(it == report.items.end() ? fmt::format("click '{}': no such item on screen", s.arg)
@@ -397,10 +402,18 @@ class ScriptRunner {
             phase_ = 2;
             return {};
           }
-          mouse_down_ = false;
+          if (phase_ == 2) {
+            mouse_down_ = false;  // released over the item: the click; the mouse stays for this frame
+            phase_ = 3;
+            return {};
+          }
           next = true;
           break;
         }
+        case ScriptStep::Kind::type:
+          typing_ = s.arg;
+          next = true;
+          break;
         case ScriptStep::Kind::press:
           held_.push_back(key_code(s.arg));
           next = true;
@@ -461,6 +474,7 @@ class ScriptRunner {
   ImVec2 mouse_{-1.0f, -1.0f};
   bool mouse_down_ = false;
   std::vector<int> held_, released_;
+  std::string typing_;
 };
 
 // Tears down what run_gui set up, in order, however it returns.

@@ -105,7 +105,7 @@ class GuiApp {
   void log_panel();
   void status_bar();
   bool button(const char* label, bool enabled, ImVec2 size = {0, 0});
-  void note_item(const char* label, bool enabled);
+  void note_item(const char* label, bool enabled, std::string text = {});
   bool begin_panel(const char* name, const ImVec2& pos, const ImVec2& size, bool title = true);
 
   // gui.cpp
@@ -176,6 +176,7 @@ class GuiApp {
   app::Config config_;
   std::vector<SettingRow> settings_;
   char save_path_[512] = "";
+  char filter_[64] = "";
   std::string params_status_;
 
   // log

@@ -103,9 +103,9 @@ void image_or_placeholder(const Texture& tex, bool have, ImVec2 size, const char
 
 }  // namespace
 
-void GuiApp::note_item(const char* label, bool enabled) {
+void GuiApp::note_item(const char* label, bool enabled, std::string text) {
   const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
-  items_.push_back({base_label(label), a.x, a.y, b.x - a.x, b.y - a.y, enabled});
+  items_.push_back({base_label(label), a.x, a.y, b.x - a.x, b.y - a.y, enabled, std::move(text)});
 }
 
 bool GuiApp::button(const char* label, bool enabled, ImVec2 size) {
@@ -292,8 +292,13 @@ void GuiApp::teach_panel() {
 
 void GuiApp::parameters_panel() {
   begin_panel("Parameters", params_.pos, params_.size);
-  ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x - 50.0f);
+  ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x * 0.4f);
+  ImGui::InputTextWithHint("##filter", "filter", filter_, sizeof filter_, ImGuiInputTextFlags_AutoSelectAll);
+  note_item("filter", true);
+  ImGui::SameLine();
+  ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x - 44.0f);
   ImGui::InputText("##save path", save_path_, sizeof save_path_);
+  note_item("save path", true);
   ImGui::SameLine();
   if (button("Save", save_path_[0] != '\0')) save_config();
   const float status_h = ImGui::GetTextLineHeightWithSpacing() * 2.0f;
@@ -301,7 +306,9 @@ void GuiApp::parameters_panel() {
   if (ImGui::BeginTable("settings table", 2, ImGuiTableFlags_SizingStretchProp | ImGuiTableFlags_RowBg)) {
     ImGui::TableSetupColumn("key", ImGuiTableColumnFlags_WidthStretch, 0.62f);
     ImGui::TableSetupColumn("value", ImGuiTableColumnFlags_WidthStretch, 0.38f);
+    SettingRow* to_apply = nullptr;  // applied after the loop: applying rebuilds the rows
     for (SettingRow& row : settings_) {
+      if (filter_[0] != '\0' && row.key.find(filter_) == std::string::npos) continue;
       ImGui::TableNextRow();
       ImGui::TableNextColumn();
       if (row.live) ImGui::TextColored(kGreen, "%s", row.key.c_str());
@@ -312,16 +319,14 @@ void GuiApp::parameters_panel() {
       std::snprintf(buf, sizeof buf, "%s", row.edit.c_str());
       ImGui::SetNextItemWidth(-1);
       ImGui::PushID(row.key.c_str());
-      if (ImGui::InputText("##v", buf, sizeof buf, ImGuiInputTextFlags_EnterReturnsTrue)) {
-        row.edit = buf;
-        apply_setting(row);
-      } else {
-        row.edit = buf;
-        if (ImGui::IsItemDeactivated() && row.edit != row.value) apply_setting(row);
-      }
+      const bool entered = ImGui::InputText("##v", buf, sizeof buf, ImGuiInputTextFlags_EnterReturnsTrue | ImGuiInputTextFlags_AutoSelectAll);
+      note_item(row.key.c_str(), true);
+      row.edit = buf;
+      if (entered || (ImGui::IsItemDeactivated() && row.edit != row.value)) to_apply = &row;
       ImGui::PopID();
     }
     ImGui::EndTable();
+    if (to_apply) apply_setting(*to_apply);
   }
   ImGui::EndChild();
   ImGui::PushTextWrapPos(0.0f);
@@ -537,6 +542,7 @@ void GuiApp::map_panel() {
     for (const MapNode& n : nodes) pts.push_back(to_px(n.T_odom_base));
     dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), IM_COL32(110, 140, 200, 255), ImDrawFlags_None, 1.5f);
     for (std::size_t i = 0; i < nodes.size(); ++i) {
+      items_.push_back({fmt::format("node {}", i), pts[i].x - 3.0f, pts[i].y - 3.0f, 6.0f, 6.0f, true, {}});
       if (nodes[i].kind == NodeKind::turning) dl->AddCircle(pts[i], 4.5f, IM_COL32(255, 140, 40, 255), 10, 1.5f);
       else dl->AddCircleFilled(pts[i], 2.2f, IM_COL32(180, 200, 240, 255));
     }
@@ -584,7 +590,9 @@ void GuiApp::map_panel() {
   ImGui::BeginGroup();
   if (have_node) {
     const MapNode& n = map->map.nodes[static_cast<std::size_t>(selected_node_)];
-    ImGui::Text("node %u%s", n.id, n.kind == NodeKind::turning ? " (turning)" : "");
+    const std::string title = fmt::format("node {}{}", n.id, n.kind == NodeKind::turning ? " (turning)" : "");
+    ImGui::TextUnformatted(title.c_str());
+    note_item("node info", true, title);
     ImGui::Text("t %.3f s", static_cast<double>(n.t_us) * 1e-6);
     ImGui::Text("x %.3f m", n.T_odom_base.x_m);
     ImGui::Text("y %.3f m", n.T_odom_base.y_m);

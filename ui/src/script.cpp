@@ -12,7 +12,7 @@ namespace evtr::ui {
 namespace {
 
 bool known_key(const std::string& k) {
-  for (const char* x : {"up", "down", "left", "right", "w", "a", "s", "d", "space"})
+  for (const char* x : {"up", "down", "left", "right", "w", "a", "s", "d", "space", "enter"})
     if (k == x) return true;
   return false;
 }
@@ -65,8 +65,12 @@ Result<std::vector<ScriptStep>> parse_script(const std::string& text, const std:
       s.kind = ScriptStep::Kind::click;
       s.arg = rest;
     } else if (verb == "press" || verb == "release") {
-      if (!known_key(rest)) return fail(fmt::format("unknown key '{}' (up down left right w a s d space)", rest));
+      if (!known_key(rest)) return fail(fmt::format("unknown key '{}' (up down left right w a s d space enter)", rest));
       s.kind = verb == "press" ? ScriptStep::Kind::press : ScriptStep::Kind::release;
+      s.arg = rest;
+    } else if (verb == "type") {
+      if (rest.empty()) return fail("type: what text?");
+      s.kind = ScriptStep::Kind::type;
       s.arg = rest;
     } else if (verb == "wait" || verb == "frames") {
       if (!number(rest, s.value)) return fail(fmt::format("{}: expected a number, got '{}'", verb, rest));

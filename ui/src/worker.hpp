@@ -14,7 +14,8 @@
 namespace evtr::ui {
 
 /// One worker thread. Owned by the UI thread; post() and drain() are called from it, the jobs
-/// run on the worker. The mutex protects both queues and the stop flag.
+/// run on the worker; the destructor runs what is still queued, then joins. The mutex protects
+/// both queues and the stop flag.
 class Worker {
  public:
   /// What the UI thread runs with a job's result.
@@ -67,7 +68,7 @@ class Worker {
       {
         std::unique_lock lock(mutex_);
         cv_.wait(lock, [&] { return stop_ || !jobs_.empty(); });
-        if (stop_) return;
+        if (jobs_.empty()) return;  // stopping, and every job queued has run (a Save is never lost)
         job = std::move(jobs_.front());
         jobs_.pop_front();
       }

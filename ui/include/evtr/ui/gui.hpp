@@ -19,7 +19,10 @@ namespace evtr::ui {
 
 /// One step of an input script. The text form, one step a line ('#' starts a comment):
 ///   click LABEL              move the mouse onto the button or item LABEL, press, release
-///   press KEY / release KEY  hold or let go a key: up down left right w a s d space
+///                            (items: buttons by their label, settings by key, maps by name,
+///                            the route's nodes as "node N")
+///   press KEY / release KEY  hold or let go a key: up down left right w a s d space enter
+///   type TEXT                type TEXT into the focused field
 ///   wait SECONDS             let time pass (frames keep coming)
 ///   frames N                 let N frames pass
 ///   until state STATE [S]    wait until the mission is in STATE (idle, teaching, repeating, ...), at most S seconds (10)
@@ -29,7 +32,7 @@ namespace evtr::ui {
 /// A wait that runs out fails the script, and the GUI exits with the step's line in the error.
 struct ScriptStep {
   /// What the step does.
-  enum class Kind { click, press, release, wait, frames, until_state, until_nodes, until_teleop, screenshot };
+  enum class Kind { click, press, release, type, wait, frames, until_state, until_nodes, until_teleop, screenshot };
   Kind kind = Kind::frames;  ///< the step
   std::string arg;           ///< label, key, state name or file
   double value = 0.0;        ///< seconds, frames or nodes
@@ -52,6 +55,7 @@ struct ItemReport {
   std::string label;                  ///< its label
   float x = 0, y = 0, w = 0, h = 0;   ///< rectangle, pixels
   bool enabled = true;                ///< not greyed out
+  std::string text;                   ///< what it shows, for texts that tests read ("node 3 (turning)")
 };
 
 /// What the last frame showed; handed to GuiOptions::on_frame after every frame.
