@@ -117,6 +117,40 @@ TEST(Gui, IdleWindowDrawsAFewFramesASecond) {
   EXPECT_LE(s, 5.0);
 }
 
+// When another front-end drives (the web server's control rule, through GuiOptions::control),
+// this window says who, greys out every command, and its E-STOP still stops the robot.
+TEST(Gui, AnotherFrontEndDrivesThisWindowStillStops) {
+  test::Xvfb x;
+  if (x.display().empty()) GTEST_SKIP() << x.why();
+  ::setenv("DISPLAY", x.display().c_str(), 1);
+  test::TempDir dir;
+  app::SteadyClock clock;
+  auto rt = smoke_runtime(dir, clock);
+  ASSERT_TRUE(rt);
+  auto script = parse_script("frames 3\nclick E-STOP\nuntil state estop 5\n", "test");
+  ASSERT_TRUE(script);
+  GuiOptions o;
+  o.script = std::move(*script);
+  o.control = [] { return std::optional<std::string>("browser at 127.0.0.1"); };
+  int frames = 0, start_enabled = 0, reset_enabled = 0;
+  std::string control;
+  o.on_frame = [&](const FrameReport& f) {
+    ++frames;
+    for (const ItemReport& i : f.items) {
+      if (i.label == "Start teach" && i.enabled) ++start_enabled;
+      if (i.label == "Reset" && i.enabled) ++reset_enabled;
+      if (i.label == "control") control = i.text;
+    }
+    return frames < 2000;
+  };
+  auto ran = run_gui(*rt, o);
+  ASSERT_TRUE(ran) << ran.error().message;
+  EXPECT_EQ(rt->snapshot()->state, MissionState::estop);
+  EXPECT_EQ(start_enabled, 0);
+  EXPECT_EQ(reset_enabled, 0);  // reset is a command like any other: the driver's
+  EXPECT_NE(control.find("browser at 127.0.0.1 drives"), std::string::npos) << control;
+}
+
 TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   test::Xvfb x;
   if (x.display().empty()) GTEST_SKIP() << x.why();
@@ -164,6 +198,7 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   std::set<std::string> clipped;
   bool state_line = false, estop_button = false;
   std::string last_state_line, node_info;
+  int matched_checked = 0, matched_wrong = 0;
   const auto t0 = std::chrono::steady_clock::now();
   o.on_frame = [&](const FrameReport& f) {
     ++frames;
@@ -188,6 +223,14 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
       state_line = state_line || (i.label == "state line" && i.w > 100 && i.enabled);
       estop_button = estop_button || (i.label == "E-STOP" && i.enabled && i.y + i.h <= 64.0f);
       if (i.label == "node info") node_info = i.text;
+      // The matched teach frame shown is the window's best-scoring node's.
+      if (i.label == "matched node" && !i.text.empty() && s.match && !s.match->matches.empty()) {
+        std::size_t best = 0;
+        for (std::size_t j = 1; j < s.match->matches.size(); ++j)
+          if (s.match->matches[j].score > s.match->matches[best].score) best = j;
+        ++matched_checked;
+        if (i.text != std::to_string(s.match->nodes[best])) ++matched_wrong;
+      }
     }
     last_state_line = f.state_line;
     return frames < 5000;
@@ -211,6 +254,8 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   auto saved = app::load_config(dir / "cfg.yaml");
   ASSERT_TRUE(saved) << saved.error().message;
   EXPECT_DOUBLE_EQ(saved->repeat.g_theta, 0.005);
+  EXPECT_GT(matched_checked, 0);
+  EXPECT_EQ(matched_wrong, 0) << "of " << matched_checked;
   // The map browser: clicking node 3 on the route showed node 3.
   EXPECT_EQ(node_info.rfind("node 3", 0), 0u) << node_info;
   EXPECT_TRUE(state_line);

@@ -168,15 +168,12 @@ void GuiApp::request_map(const std::string& name) {
 }
 
 void GuiApp::take_snapshot_log() {
-  // The snapshot's log is a ring of the newest lines: append those after the last one seen.
+  // The snapshot's log is a ring of the newest lines: append those after the last one seen (all
+  // of them when it is gone: a new run's times may start again from zero).
   const auto& lines = snap_->log;
   std::size_t start = 0;
   for (std::size_t i = lines.size(); i-- > 0;) {
     if (lines[i].t_us == last_rt_log_us_ && lines[i].message == last_rt_log_msg_) {
-      start = i + 1;
-      break;
-    }
-    if (lines[i].t_us < last_rt_log_us_) {
       start = i + 1;
       break;
     }
@@ -309,8 +306,16 @@ Result<void> write_png_rgba(const fs::path& path, int width, int height, const s
     return std::unexpected(Error{ErrorCode::invalid_argument, fmt::format("{}: no pixels to write", path.string())});
   std::error_code ec;
   if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
+  // The window is opaque: RGB, compressed hard (screenshots go into the docs).
+  std::vector<std::uint8_t> rgb(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 3);
+  for (std::size_t i = 0, j = 0; j < rgb.size(); i += 4, j += 3) {
+    rgb[j] = rgba[i];
+    rgb[j + 1] = rgba[i + 1];
+    rgb[j + 2] = rgba[i + 2];
+  }
   stbi_flip_vertically_on_write(0);
-  if (stbi_write_png(path.string().c_str(), width, height, 4, rgba.data(), width * 4) == 0)
+  stbi_write_png_compression_level = 9;
+  if (stbi_write_png(path.string().c_str(), width, height, 3, rgb.data(), width * 3) == 0)
     return std::unexpected(Error{ErrorCode::io, fmt::format("{}: cannot write the screenshot", path.string())});
   return {};
 }

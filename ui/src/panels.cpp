@@ -3,6 +3,7 @@
 // their panel.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <numbers>
 
@@ -189,7 +190,7 @@ void GuiApp::header_panel() {
                                        : "Control: " + *options_.control() + " drives (this window watches; e-stop works from here)";
   const ImVec4 control_colour = drives() ? kGreen : kAmber;
   text_fit(control, width * 0.45f, &control_colour);
-  note_item("control", true);
+  note_item("control", true, control);
   if (!last_refusal_.empty()) {
     ImGui::SameLine();
     text_fit("last refusal: " + last_refusal_, width * 0.55f - 8.0f, &kRed);
@@ -387,10 +388,13 @@ void GuiApp::repeat_panel() {
     live_frame_ = s.frame;  // keeps the pointer valid for the comparison
   }
   std::shared_ptr<const LoadedMap> map = loaded(s.map);
+  // The best candidate: Correction::best_node is a node id; its index in the window.
   std::int64_t best = -1;
-  if (s.match && !s.match->nodes.empty()) {
-    const std::size_t bi = std::min(s.match->correction.best_node, s.match->nodes.size() - 1);
-    best = s.match->nodes[bi];
+  std::size_t best_index = SIZE_MAX;
+  if (s.match) {
+    for (std::size_t j = 0; j < s.match->nodes.size(); ++j)
+      if (s.match->nodes[j] == s.match->correction.best_node) best_index = j;
+    if (best_index != SIZE_MAX) best = s.match->nodes[best_index];
   }
   if (map && best >= 0 && static_cast<std::size_t>(best) < map->map.frames.size() && (best != teach_tex_for_ || teach_tex_map_ != map->name)) {
     teach_tex_.upload(map->map.frames[static_cast<std::size_t>(best)]);
@@ -405,6 +409,7 @@ void GuiApp::repeat_panel() {
   ImGui::BeginGroup();
   if (best >= 0) ImGui::Text("matched teach frame: node %lld", static_cast<long long>(best));
   else ImGui::TextUnformatted("matched teach frame");
+  note_item("matched node", true, best >= 0 ? std::to_string(best) : std::string());
   image_or_placeholder(teach_tex_, best >= 0 && teach_tex_for_ == best && map != nullptr, img, map || best < 0 ? "no match yet" : "loading map");
   ImGui::EndGroup();
 
@@ -413,7 +418,7 @@ void GuiApp::repeat_panel() {
   corr.x_label = "offset d (compressed columns); yellow: best node, line: its peak";
   if (s.match && s.match->curves.candidates > 0) {
     const auto& c = s.match->curves;
-    const std::size_t bi = s.match->correction.best_node;
+    const std::size_t bi = best_index;
     for (int j = 0; j < c.candidates; ++j) {
       const bool is_best = static_cast<std::size_t>(j) == bi;
       const float t = c.candidates > 1 ? static_cast<float>(j) / static_cast<float>(c.candidates - 1) : 0.0f;
@@ -439,7 +444,7 @@ void GuiApp::repeat_panel() {
       const auto& m = *s.match;
       for (std::size_t j = 0; j < m.matches.size() && j < m.nodes.size(); ++j) {
         ImGui::TableNextRow();
-        if (j == m.correction.best_node) ImGui::TableSetBgColor(ImGuiTableBgTarget_RowBg1, IM_COL32(90, 80, 20, 160));
+        if (j == best_index) ImGui::TableSetBgColor(ImGuiTableBgTarget_RowBg1, IM_COL32(90, 80, 20, 160));
         ImGui::TableNextColumn();
         const bool turning = map && m.nodes[j] < map->map.nodes.size() && map->map.nodes[m.nodes[j]].kind == NodeKind::turning;
         ImGui::Text("%u%s", m.nodes[j], turning ? " T" : "");

@@ -82,7 +82,6 @@ struct GuiOptions {
   std::filesystem::path screenshot;        ///< with frames: save a PNG after that many frames, then exit
   int frames = 0;                          ///< 0: run until the window is closed (or the script ends)
   std::vector<ScriptStep> script;          ///< scripted input; the GUI exits when it ends
-  bool hidden = false;                     ///< do not map the window (tests)
   ControlHolder control;                   ///< who drives (empty: this window)
   /// Called after every frame; returning false closes the window (tests).
   std::function<bool(const FrameReport&)> on_frame;
@@ -93,7 +92,7 @@ struct GuiOptions {
 /// a failed script step, a screenshot that cannot be written.
 Result<void> run_gui(app::Runtime& runtime, const GuiOptions& options);
 
-/// Writes RGBA pixels (top row first) as a PNG.
+/// Writes RGBA pixels (top row first) as an RGB PNG (the alpha is dropped: the window is opaque).
 Result<void> write_png_rgba(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgba);
 
 }  // namespace evtr::ui
