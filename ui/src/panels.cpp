@@ -436,9 +436,10 @@ void GuiApp::repeat_panel() {
   // Per window node: offset, score, along-path weight.
   const float stats_h = ImGui::GetTextLineHeightWithSpacing() * 3.2f;
   const float table_h = ImGui::GetContentRegionAvail().y - stats_h;
-  if (ImGui::BeginTable("candidates", 6, ImGuiTableFlags_SizingStretchSame | ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY, {0, table_h})) {
+  if (ImGui::BeginTable("candidates", 6, ImGuiTableFlags_SizingStretchProp | ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY, {0, table_h})) {
     ImGui::TableSetupScrollFreeze(0, 1);
-    for (const char* h : {"node", "offset d", "angle deg", "rho", "score", "weight"}) ImGui::TableSetupColumn(h);
+    ImGui::TableSetupColumn("node", ImGuiTableColumnFlags_WidthStretch, 1.3f);  // room for " T" (turning)
+    for (const char* h : {"offset d", "angle deg", "rho", "score", "weight"}) ImGui::TableSetupColumn(h, ImGuiTableColumnFlags_WidthStretch, 1.0f);
     ImGui::TableHeadersRow();
     if (s.match) {
       const auto& m = *s.match;
