@@ -53,6 +53,7 @@ int run_gui_command(const GuiCli& o, const GlobalOptions& global) {
     auto steps = ui::parse_script(text.str(), o.script);
     if (!steps) return report(steps.error());
     gui.script = std::move(*steps);
+    gui.script_name = o.script;
   }
   app::RuntimeOptions ro;
   ro.devices = *spec;

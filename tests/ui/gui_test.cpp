@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <set>
 #include <string>
@@ -64,6 +65,19 @@ TEST(Gui, WithoutADisplayItSaysSoInOneLine) {
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_NE(r.err.find("no display"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "x.png"));
+}
+
+TEST(Gui, AScriptStepThatRunsOutFailsWithItsLine) {
+  test::Xvfb x;
+  if (x.display().empty()) GTEST_SKIP() << x.why();
+  test::TempDir dir;
+  {
+    std::ofstream(dir / "steps.txt") << "# nothing starts a teach, so this wait runs out\nframes 2\nuntil state teaching 0.5\n";
+  }
+  const auto r = test::run_command("DISPLAY=" + x.display() + " " + q(EVTR_CLI) + " gui --sim smoke --maps " + q(dir / "maps") +
+                                   " --runs " + q(dir / "runs") + " --script " + q(dir / "steps.txt"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("steps.txt:3: until: timed out after 0.5 s (state idle"), std::string::npos) << r.err;
 }
 
 TEST(Gui, ScriptErrorsNameTheLine) {

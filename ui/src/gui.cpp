@@ -545,7 +545,7 @@ Result<void> run_gui(app::Runtime& runtime, const GuiOptions& options) {
     return std::unexpected(Error{ErrorCode::unsupported, "cannot set up Dear ImGui's GLFW or OpenGL 3 backend"});
 
   GuiApp app(runtime, options);
-  ScriptRunner script(options.script, "script");
+  ScriptRunner script(options.script, options.script_name);
   using clock = std::chrono::steady_clock;
   const auto t_start = clock::now();
   const auto seconds = [&] { return std::chrono::duration<double>(clock::now() - t_start).count(); };

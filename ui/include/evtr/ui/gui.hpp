@@ -82,6 +82,7 @@ struct GuiOptions {
   std::filesystem::path screenshot;        ///< with frames: save a PNG after that many frames, then exit
   int frames = 0;                          ///< 0: run until the window is closed (or the script ends)
   std::vector<ScriptStep> script;          ///< scripted input; the GUI exits when it ends
+  std::string script_name = "script";      ///< its file, for the errors of its steps ("steps.txt:3: ...")
   ControlHolder control;                   ///< who drives (empty: this window)
   /// Called after every frame; returning false closes the window (tests).
   std::function<bool(const FrameReport&)> on_frame;
