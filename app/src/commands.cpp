@@ -44,6 +44,7 @@ void register_all(CLI::App& app, Registry& registry) {
   register_live(app, registry);
   register_can(app, registry);
   register_serve(app, registry);
+  register_gui(app, registry);
 }
 
 void register_config(CLI::App& app, Registry& registry) {
