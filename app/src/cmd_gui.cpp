@@ -31,17 +31,12 @@ struct GuiCli {
 int run_gui_command(const GuiCli& o, const GlobalOptions& global) {
   auto config = effective_config(global);
   if (!config) return report(config.error());
-  if (!o.sim.empty() && !o.source.empty()) return report({ErrorCode::invalid_argument, "--sim and --source: give one of them"});
-  const std::string source = o.sim.empty() ? o.source : "sim:" + o.sim;
-  if (source.empty()) return report({ErrorCode::invalid_argument, "no devices: give --sim WORLD, or --source (and --base)"});
-  std::string base = o.base;
-  if (!o.sim.empty() && base.empty()) base = "sim";
-  auto spec = app::parse_devices(source, base);
-  if (!spec) return report(spec.error());
+  auto ro = runtime_options({o.sim, o.source, o.base, o.maps, o.runs, o.realtime}, true);
+  if (!ro) return report(ro.error());
   ui::GuiOptions gui;
   gui.width = o.width;
   gui.height = o.height;
-  gui.devices = fmt::format("--source {}{}", source, base.empty() ? "" : " --base " + base);
+  gui.devices = o.sim.empty() ? fmt::format("--source {}{}", o.source, o.base.empty() ? "" : " --base " + o.base) : "--sim " + o.sim;
   gui.config_path = global.config_path;
   gui.screenshot = o.screenshot;
   gui.frames = o.frames;
@@ -55,18 +50,8 @@ int run_gui_command(const GuiCli& o, const GlobalOptions& global) {
     gui.script = std::move(*steps);
     gui.script_name = o.script;
   }
-  app::RuntimeOptions ro;
-  ro.devices = *spec;
-  ro.maps = o.maps;
-  ro.runs = o.runs;
-  ro.realtime = o.realtime;
-  if (spec->kind == app::DeviceSpec::Kind::sim) {
-    auto world = load_named_world(spec->world);
-    if (!world) return report(world.error());
-    ro.world = std::move(*world);
-  }
   app::SteadyClock clock;
-  auto rt = app::Runtime::make(*config, std::move(ro), clock);
+  auto rt = app::Runtime::make(*config, std::move(*ro), clock);
   if (!rt) return report(rt.error());
   auto ran = ui::run_gui(**rt, gui);
   (*rt)->shutdown();

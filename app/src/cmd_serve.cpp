@@ -30,24 +30,12 @@
 
 namespace evtr::cli {
 
-namespace {
-
-namespace fs = std::filesystem;
-
-std::atomic<bool> g_stop{false};
-
-extern "C" void on_stop_signal(int) { g_stop.store(true); }
-
-// The runtime's devices and folders from the command line (`--sim WORLD` is `--source sim:WORLD
-// --base sim`), with the run plots drawn after each repeat unless `plots` is false.
-struct DeviceCli {
-  std::string sim, source, base, maps = "maps", runs = "runs";
-  bool realtime = false;
-};
-
-Result<app::RuntimeOptions> runtime_options(const DeviceCli& d, bool plots) {
+// The runtime's options for `cli` (sim_common.hpp).
+Result<app::RuntimeOptions> runtime_options(const RuntimeCli& d, bool plots) {
   if (!d.sim.empty() && !d.source.empty()) return fail(ErrorCode::invalid_argument, "--sim and --source: give one of them");
   if (d.sim.empty() && d.source.empty()) return fail(ErrorCode::invalid_argument, "give --sim WORLD or --source SOURCE");
+  if (!d.sim.empty() && !d.base.empty() && d.base != "sim")
+    return fail(ErrorCode::invalid_argument, "--base " + d.base + ": --sim WORLD is --source sim:WORLD --base sim");
   auto spec = d.sim.empty() ? app::parse_devices(d.source, d.base) : app::parse_devices("sim:" + d.sim, "sim");
   if (!spec) return std::unexpected(spec.error());
   app::RuntimeOptions options;
@@ -61,11 +49,19 @@ Result<app::RuntimeOptions> runtime_options(const DeviceCli& d, bool plots) {
     options.world = std::move(*world);
   }
   if (plots)
-    options.on_repeat_done = [](const app::SimRepeatResult& result, const fs::path& dir) {
-      if (auto ok = app::write_run_plots(result, dir); !ok) logger("web")->warn("{}: plots: {}", dir.string(), ok.error().message);
+    options.on_repeat_done = [](const app::SimRepeatResult& result, const std::filesystem::path& dir) {
+      if (auto ok = app::write_run_plots(result, dir); !ok) logger("runtime")->warn("{}: plots: {}", dir.string(), ok.error().message);
     };
   return options;
 }
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_stop_signal(int) { g_stop.store(true); }
 
 // The server's options: the token (checked with the bind first, so that a refused start touches
 // nothing) and the page's folder (without it, the API only).
@@ -97,7 +93,7 @@ void print_url(const web::Server& server, const web::Token& token) {
   std::fflush(stdout);
 }
 
-void add_device_options(CLI::App* cmd, DeviceCli& d) {
+void add_device_options(CLI::App* cmd, RuntimeCli& d) {
   cmd->add_option("--sim", d.sim, "The simulator in real time: WORLD[:ROUTE] (= --source sim:WORLD --base sim)");
   cmd->add_option("--source", d.source, "Camera: sim:WORLD[:ROUTE] or file:DIR (a recording)");
   cmd->add_option("--base", d.base, "Robot base: sim (the default with --source sim:) or file (with --source file:)");
@@ -108,7 +104,7 @@ void add_device_options(CLI::App* cmd, DeviceCli& d) {
 }
 
 struct ServeCli {
-  DeviceCli devices;
+  RuntimeCli devices;
   std::string bind = "127.0.0.1", token_file, token;
   int port = 8080;
   bool no_plots = false;
@@ -166,7 +162,7 @@ bool wait_run(const app::Runtime& rt, const std::string& what, std::uint64_t tot
 int run_demo(const DemoCli& o, const GlobalOptions& global) {
   auto config = effective_config(global);
   if (!config) return report(config.error());
-  DeviceCli d;
+  RuntimeCli d;
   d.sim = o.world;
   d.maps = (fs::path(o.out) / "maps").string();
   d.runs = (fs::path(o.out) / "runs").string();

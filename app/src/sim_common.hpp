@@ -11,6 +11,7 @@
 #include "evtr/common/pose.hpp"
 #include "evtr/common/result.hpp"
 #include "evtr/app/live_repeat.hpp"
+#include "evtr/app/runtime.hpp"
 #include "evtr/hw/sim/world.hpp"
 
 namespace evtr::cli {
@@ -28,6 +29,15 @@ Result<Pose2> parse_pose(const std::string& s);
 Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, const std::string& base, bool realtime,
                                                      const app::SimMap& map, const app::LiveRepeatOptions& options,
                                                      const app::Config& config);
+/// The devices and folders of a long-lived runtime from the command line (`evtr serve`, `evtr gui`,
+/// `evtr demo`): `sim` (WORLD[:ROUTE]) is shorthand for `--source sim:WORLD --base sim`.
+struct RuntimeCli {
+  std::string sim, source, base, maps = "maps", runs = "runs";
+  bool realtime = false;  ///< --source file: paced by the clock
+};
+/// The runtime's options for `cli` (app/src/cmd_serve.cpp): the devices parsed, the simulator's
+/// world loaded, and, when `plots`, each repeat's plots drawn into its run directory.
+Result<app::RuntimeOptions> runtime_options(const RuntimeCli& cli, bool plots);
 /// evtr sim teach / repeat / table / ablation, under the `sim` subcommand.
 void register_sim_runs(CLI::App& sim, Registry& registry);
 /// evtr sim table / ablation (app/src/cmd_suite.cpp); called by register_sim_runs.
