@@ -75,8 +75,12 @@ TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
   EXPECT_LE(s.xte_mean_m, 0.05);
   EXPECT_GT(s.correction_rate_hz, 300.0);
   EXPECT_GE(run->start_node, 0);
-  // Real time: the simulated time took about as long on the wall clock.
+  // Real time: the simulated time took about as long on the wall clock. Not under ThreadSanitizer,
+  // whose 5-15x slowdown the simulator absorbs by slowing the clock it publishes (it never skips
+  // physics): there the run took 249 s for 26 s and still succeeded, which is the rule.
+#if !defined(__SANITIZE_THREAD__)
   EXPECT_NEAR(run->wall_s, run->duration_s, 0.2 * run->duration_s + 1.0);
+#endif
   const auto snap = (*live)->snapshot();
   ASSERT_TRUE(snap);
   EXPECT_GT(snap->seq, 100u);
