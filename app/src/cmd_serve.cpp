@@ -226,11 +226,7 @@ int run_demo(const DemoCli& o, const GlobalOptions& global) {
   fmt::print("== repeat: event VT&R in real time, seed {} (other odometry errors than the teach's)\n", o.seed);
   std::fflush(stdout);
   if (auto ok = rt.post(app::RepeatStartCommand{.map = map, .seed = o.seed}); !ok) return finish(report(ok.error()));
-  const std::uint64_t nodes = rt.maps().empty() ? 0 : [&] {
-    for (const auto& m : rt.maps())
-      if (m.name == map) return static_cast<std::uint64_t>(m.nodes);
-    return std::uint64_t{0};
-  }();
+  const auto nodes = static_cast<std::uint64_t>(rt.snapshot()->nodes);  // the map just taught (idle keeps the last run's snapshot)
   const auto repeat_ended = [](const app::RuntimeSnapshot& s) { return s.reason.starts_with("repeat of "); };
   if (!wait_run(rt, "repeat", nodes, repeat_ended, [](const app::RuntimeSnapshot& s) { return static_cast<std::uint64_t>(std::max<std::int64_t>(s.goal, 0)); }))
     return finish(3);
