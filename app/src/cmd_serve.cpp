@@ -3,7 +3,8 @@
 // token) first, serves until Ctrl-C or SIGTERM, then aborts what runs (a teach keeps its map, a
 // repeat writes its outputs) and exits 0. `evtr demo` is README's first command: it serves the
 // page, teaches a world with the scripted operator, repeats it with event VT&R in real time, and
-// ends with a summary line.
+// ends with a summary line; where there is a display it shows the desktop GUI meanwhile (the
+// window on the main thread, the demo's script on another).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -27,6 +28,9 @@
 #include "evtr/common/log.hpp"
 #include "evtr/web/security.hpp"
 #include "evtr/web/server.hpp"
+#ifdef EVTR_HAVE_GUI
+#include "evtr/ui/gui.hpp"
+#endif
 
 namespace evtr::cli {
 
@@ -120,7 +124,7 @@ int run_serve(const ServeCli& o, const GlobalOptions& global) {
   app::SteadyClock clock;
   auto runtime = app::Runtime::make(*config, std::move(*options), clock);
   if (!runtime) return report(runtime.error());
-  auto server = web::Server::make(**runtime, *so, clock);
+  auto server = web::Server::make(**runtime, *so);
   if (!server) return report(server.error());
   print_url(**server, so->token);
 
@@ -159,6 +163,12 @@ bool wait_run(const app::Runtime& rt, const std::string& what, std::uint64_t tot
   return !g_stop.load();
 }
 
+bool has_display() {
+  for (const char* name : {"DISPLAY", "WAYLAND_DISPLAY"})
+    if (const char* v = std::getenv(name); v != nullptr && *v != '\0') return true;
+  return false;
+}
+
 int run_demo(const DemoCli& o, const GlobalOptions& global) {
   auto config = effective_config(global);
   if (!config) return report(config.error());
@@ -193,13 +203,22 @@ int run_demo(const DemoCli& o, const GlobalOptions& global) {
   app::Runtime& rt = **runtime;
   std::unique_ptr<web::Server> server;
   if (so) {
-    auto made = web::Server::make(rt, *so, clock);
+    auto made = web::Server::make(rt, *so);
     if (!made) return report(made.error());
     server = std::move(*made);
     print_url(*server, so->token);
     fmt::print("  open it in a browser to watch; the demo drives itself (take control there to drive it yourself)\n");
   }
-  if (o.no_gui) fmt::print("  (--no-gui: nothing to do yet, the demo opens no window)\n");
+  // The desktop GUI where there is a display (and the GUI is built), unless --no-gui.
+  std::string no_window;
+  if (o.no_gui) no_window = "--no-gui";
+#ifndef EVTR_HAVE_GUI
+  else no_window = "this evtr is built without the GUI (EVTR_GUI)";
+#endif
+  else if (!has_display()) no_window = "no display (DISPLAY is not set)";
+  if (no_window.empty()) fmt::print("  desktop GUI: a window on {}; it watches (Take control there to drive)\n", std::getenv("DISPLAY") ? std::getenv("DISPLAY") : "the display");
+  else fmt::print("  no desktop window: {}\n", no_window);
+  std::fflush(stdout);
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
   const auto finish = [&](int code) {
@@ -210,49 +229,81 @@ int run_demo(const DemoCli& o, const GlobalOptions& global) {
     return code;
   };
   const auto wall0 = std::chrono::steady_clock::now();
+  const bool window = no_window.empty();
 
-  fmt::print("== teach: the scripted operator drives the {} route; event frames become the nodes of {}/{}\n", o.world, d.maps, map);
-  std::fflush(stdout);
-  if (auto ok = rt.post(app::TeachStartCommand{.map = map}); !ok) return finish(report(ok.error()));
-  const auto teach_ended = [](const app::RuntimeSnapshot& s) { return s.reason.starts_with("taught ") || s.reason.starts_with("teach of "); };
-  if (!wait_run(rt, "teach: nodes", 0, teach_ended, [](const app::RuntimeSnapshot& s) { return static_cast<std::uint64_t>(s.nodes); }))
-    return finish(3);
-  {
-    auto s = rt.snapshot();
-    fmt::print("{}\n", s->reason);
-    if (!s->reason.starts_with("taught ") || s->state == MissionState::fault) return finish(3);
-  }
-
-  fmt::print("== repeat: event VT&R in real time, seed {} (other odometry errors than the teach's)\n", o.seed);
-  std::fflush(stdout);
-  if (auto ok = rt.post(app::RepeatStartCommand{.map = map, .seed = o.seed}); !ok) return finish(report(ok.error()));
-  const auto nodes = static_cast<std::uint64_t>(rt.snapshot()->nodes);  // the map just taught (idle keeps the last run's snapshot)
-  const auto repeat_ended = [](const app::RuntimeSnapshot& s) { return s.reason.starts_with("repeat of "); };
-  if (!wait_run(rt, "repeat", nodes, repeat_ended, [](const app::RuntimeSnapshot& s) { return static_cast<std::uint64_t>(std::max<std::int64_t>(s.goal, 0)); }))
-    return finish(3);
-  std::optional<app::SimRepeatResult> r;
-  {
-    std::lock_guard lock(result_mutex);
-    r = result;
-  }
-  const auto snap = rt.snapshot();
-  if (!r) {
-    fmt::print("{}\n", snap->reason);
-    return finish(3);
-  }
-  const RunSummary& s = r->evaluation.summary;
-  fmt::print("demo: {} — {:.0f}% of {:.1f} m, mean cross-track error {:.1f} cm (max {:.1f}), {:.0f} corrections/s, match latency "
-             "p50 {:.0f} us, p99 {:.0f} us; {:.0f} s in all; outputs in {}\n",
-             s.success ? "success" : "FAILED (" + s.failure_reason.value_or("?") + ")", 100.0 * s.length_fraction,
-             r->evaluation.teach_length_m, 100.0 * s.xte_mean_m, 100.0 * s.xte_max_m, s.correction_rate_hz, s.match_latency_us_p50,
-             s.match_latency_us_p99, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(), snap->run);
-  std::fflush(stdout);
-  if (o.keep && server) {
-    fmt::print("--keep: still serving {} (Ctrl-C ends it)\n", server->url());
+  // The scripted operator: teach, repeat, the summary, then (--keep) wait for Ctrl-C or the window.
+  const auto script = [&]() -> int {
+    fmt::print("== teach: the scripted operator drives the {} route; event frames become the nodes of {}/{}\n", o.world, d.maps, map);
     std::fflush(stdout);
-    while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  return finish(s.success ? 0 : 3);
+    if (auto ok = rt.post(app::TeachStartCommand{.map = map}); !ok) return report(ok.error());
+    const auto teach_ended = [](const app::RuntimeSnapshot& s) { return s.reason.starts_with("taught ") || s.reason.starts_with("teach of "); };
+    if (!wait_run(rt, "teach: nodes", 0, teach_ended, [](const app::RuntimeSnapshot& s) { return static_cast<std::uint64_t>(s.nodes); }))
+      return 3;
+    {
+      auto s = rt.snapshot();
+      fmt::print("{}\n", s->reason);
+      if (!s->reason.starts_with("taught ") || s->state == MissionState::fault) return 3;
+    }
+
+    fmt::print("== repeat: event VT&R in real time, seed {} (other odometry errors than the teach's)\n", o.seed);
+    std::fflush(stdout);
+    if (auto ok = rt.post(app::RepeatStartCommand{.map = map, .seed = o.seed}); !ok) return report(ok.error());
+    const auto nodes = static_cast<std::uint64_t>(rt.snapshot()->nodes);  // the map just taught (idle keeps the last run's snapshot)
+    const auto repeat_ended = [](const app::RuntimeSnapshot& s) { return s.reason.starts_with("repeat of "); };
+    if (!wait_run(rt, "repeat", nodes, repeat_ended,
+                  [](const app::RuntimeSnapshot& s) { return static_cast<std::uint64_t>(std::max<std::int64_t>(s.goal, 0)); }))
+      return 3;
+    std::optional<app::SimRepeatResult> r;
+    {
+      std::lock_guard lock(result_mutex);
+      r = result;
+    }
+    const auto snap = rt.snapshot();
+    if (!r) {
+      fmt::print("{}\n", snap->reason);
+      return 3;
+    }
+    const RunSummary& s = r->evaluation.summary;
+    fmt::print("demo: {} — {:.0f}% of {:.1f} m, mean cross-track error {:.1f} cm (max {:.1f}), {:.0f} corrections/s, match latency "
+               "p50 {:.0f} us, p99 {:.0f} us; {:.0f} s in all; outputs in {}\n",
+               s.success ? "success" : "FAILED (" + s.failure_reason.value_or("?") + ")", 100.0 * s.length_fraction,
+               r->evaluation.teach_length_m, 100.0 * s.xte_mean_m, 100.0 * s.xte_max_m, s.correction_rate_hz, s.match_latency_us_p50,
+               s.match_latency_us_p99, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(), snap->run);
+    std::fflush(stdout);
+    if (o.keep && (server || window)) {
+      if (server) fmt::print("--keep: still serving {} (Ctrl-C ends it{})\n", server->url(), window ? ", or closing the window" : "");
+      else fmt::print("--keep: the window stays open (closing it or Ctrl-C ends the demo)\n");
+      std::fflush(stdout);
+      while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return s.success ? 0 : 3;
+  };
+  if (!window) return finish(script());
+#ifdef EVTR_HAVE_GUI
+  std::atomic<bool> script_done{false};
+  int code = 0;
+  std::thread operator_thread([&] {
+    code = script();
+    script_done = true;
+  });
+  ui::GuiOptions gui;
+  gui.devices = "--sim " + o.world;
+  gui.config_path = global.config_path;
+  gui.take_control = false;  // the demo drives itself: the window watches until its operator takes control
+  std::uint64_t frames = 0;
+  gui.on_frame = [&](const ui::FrameReport& f) {
+    frames = f.frame;
+    return !script_done.load() && !g_stop.load();
+  };
+  auto ran = ui::run_gui(rt, gui);
+  if (!ran) fmt::print(stderr, "demo: the desktop GUI stopped: {}; the demo goes on without it\n", ran.error().message);
+  else if (!script_done.load()) g_stop = true;  // the window was closed: the demo ends as on Ctrl-C
+  operator_thread.join();
+  fmt::print("desktop GUI: closed after {} frames\n", frames);
+  return finish(code);
+#else
+  return finish(script());
+#endif
 }
 
 }  // namespace
@@ -278,7 +329,7 @@ void register_serve(CLI::App& app, Registry& registry) {
   cmd->add_option("--seed", o->seed, "Simulator seed of the repeat")->capture_default_str();
   cmd->add_option("--port", o->port, "Port of the page (0: any free one)")->capture_default_str()->check(CLI::Range(0, 65535));
   cmd->add_flag("--no-web", o->no_web, "Do not serve the page");
-  cmd->add_flag("--no-gui", o->no_gui, "Do not open the desktop GUI");
+  cmd->add_flag("--no-gui", o->no_gui, "Do not open the desktop GUI (it opens when there is a display)");
   cmd->add_flag("--keep", o->keep, "Stay up after the repeat (Ctrl-C ends it)");
   cmd->footer("Exit codes: 0 the repeat succeeded, 3 it failed or was interrupted, 1 error.");
   cmd->callback([o, &registry] { registry.action = [o, &registry] { return run_demo(*o, registry.global); }; });

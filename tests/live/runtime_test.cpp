@@ -178,5 +178,33 @@ TEST(Runtime, RefusesOptionsItCannotRunWith) {
   EXPECT_EQ(bad.error().code, ErrorCode::io);
 }
 
+// Every client goes through the runtime's one arbiter: a command that needs control only from the
+// holder, an e-stop from anyone; the holder's command is carried out.
+TEST(Runtime, PostAsGoesThroughTheOneControlArbiter) {
+  test::TempDir dir;
+  ManualClock clock;
+  auto rt = make_runtime(dir, clock);
+  ASSERT_TRUE(rt);
+  auto refused = rt->post_as("tab-a", TeachStartCommand{.map = "m"});
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().code, ErrorCode::state);
+  EXPECT_NE(refused.error().message.find("teach_start needs control: nobody holds it"), std::string::npos) << refused.error().message;
+  ASSERT_TRUE(rt->control().take("desktop", false));
+  auto other = rt->post_as("tab-a", ResetCommand{});
+  ASSERT_FALSE(other);
+  EXPECT_NE(other.error().message.find("'desktop' holds it"), std::string::npos) << other.error().message;
+  EXPECT_TRUE(rt->post_as("tab-a", EStopCommand{}));  // stopping the robot needs no control
+  EXPECT_EQ(wait_for(*rt, 5.0, [](const RuntimeSnapshot& s) { return s.state == MissionState::estop; })->state, MissionState::estop);
+  EXPECT_TRUE(rt->post_as("desktop", ResetCommand{}));
+  EXPECT_EQ(wait_for(*rt, 5.0, [](const RuntimeSnapshot& s) { return s.state == MissionState::idle; })->state, MissionState::idle);
+  // The runtime's own clock decides silence: 2 s without a word and another client may take over.
+  EXPECT_FALSE(rt->control().take("tab-a", false));
+  clock.advance(2'000'000);
+  auto grant = rt->control().take("tab-a", false);
+  ASSERT_TRUE(grant) << grant.error().message;
+  EXPECT_EQ(grant->previous, "desktop");
+  EXPECT_FALSE(grant->forced);
+}
+
 }  // namespace
 }  // namespace evtr::app

@@ -131,9 +131,10 @@ TEST(Gui, IdleWindowDrawsAFewFramesASecond) {
   EXPECT_LE(s, 5.0);
 }
 
-// When another front-end drives (the web server's control rule, through GuiOptions::control),
-// this window says who, greys out every command, and its E-STOP still stops the robot.
-TEST(Gui, AnotherFrontEndDrivesThisWindowStillStops) {
+// When another client drives (a browser tab, through the runtime's control arbiter), this window
+// says who, greys out every command, and its E-STOP still stops the robot. "Take control" then
+// takes it over, and the tab is told.
+TEST(Gui, AnotherClientDrivesThisWindowStillStopsThenTakesControl) {
   test::Xvfb x;
   if (x.display().empty()) GTEST_SKIP() << x.why();
   ::setenv("DISPLAY", x.display().c_str(), 1);
@@ -141,19 +142,20 @@ TEST(Gui, AnotherFrontEndDrivesThisWindowStillStops) {
   app::SteadyClock clock;
   auto rt = smoke_runtime(dir, clock);
   ASSERT_TRUE(rt);
-  auto script = parse_script("frames 3\nclick E-STOP\nuntil state estop 5\n", "test");
+  ASSERT_TRUE(rt->control().take("tab-a", false));
+  auto script = parse_script("frames 3\nclick E-STOP\nuntil state estop 5\nclick Take control\nframes 3\n", "test");
   ASSERT_TRUE(script);
   GuiOptions o;
   o.script = std::move(*script);
-  o.control = [] { return std::optional<std::string>("browser at 127.0.0.1"); };
   int frames = 0, start_enabled = 0, reset_enabled = 0;
-  std::string control;
+  std::string control_watching, control_last;
   o.on_frame = [&](const FrameReport& f) {
     ++frames;
+    const bool estop = f.snapshot && f.snapshot->state == MissionState::estop;
     for (const ItemReport& i : f.items) {
-      if (i.label == "Start teach" && i.enabled) ++start_enabled;
-      if (i.label == "Reset" && i.enabled) ++reset_enabled;
-      if (i.label == "control") control = i.text;
+      if (!estop && i.label == "Start teach" && i.enabled) ++start_enabled;
+      if (!estop && i.label == "Reset" && i.enabled) ++reset_enabled;
+      if (i.label == "control") (estop ? control_last : control_watching) = i.text;
     }
     return frames < 2000;
   };
@@ -162,7 +164,12 @@ TEST(Gui, AnotherFrontEndDrivesThisWindowStillStops) {
   EXPECT_EQ(rt->snapshot()->state, MissionState::estop);
   EXPECT_EQ(start_enabled, 0);
   EXPECT_EQ(reset_enabled, 0);  // reset is a command like any other: the driver's
-  EXPECT_NE(control.find("browser at 127.0.0.1 drives"), std::string::npos) << control;
+  EXPECT_NE(control_watching.find("'tab-a' drives"), std::string::npos) << control_watching;
+  // Taken over: this window drives now, and the tab has been told.
+  EXPECT_TRUE(rt->control().holds("desktop"));
+  EXPECT_EQ(control_last, "Control: this window drives");
+  EXPECT_EQ(rt->control().take_notice("tab-a").value_or(""), "control taken by 'desktop' (forced)");
+  EXPECT_FALSE(rt->post_as("tab-a", app::ResetCommand{}));
 }
 
 TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {

@@ -168,15 +168,6 @@ TEST(Origin, NonLoopbackBindIsSameOrigin) {
   EXPECT_FALSE(p.origin_allowed("http://robot.lab:8080", ""));
 }
 
-TEST(ClientId, Format) {
-  EXPECT_TRUE(check_client_id("tab-3f9c_1").has_value());
-  EXPECT_TRUE(check_client_id(std::string(64, 'a')).has_value());
-  for (const std::string& id : {std::string(), std::string(65, 'a'), std::string("a b"), std::string("a/b"), std::string("é"),
-                               std::string("a\nb")})
-    EXPECT_FALSE(check_client_id(id).has_value()) << id;
-  EXPECT_NE(check_client_id("a b").error().message.find("X-Evtr-Client"), std::string::npos);
-}
-
 // A maps folder with one map and escape routes out of it: symlinked map, symlinked frames, a
 // sibling folder whose name starts like the maps folder's.
 class MapPaths : public ::testing::Test {

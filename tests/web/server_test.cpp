@@ -9,6 +9,10 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <chrono>
+#include <algorithm>
+#include <iterator>
+#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -32,11 +36,11 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr const char* kToken = "test-token-0123456789abcdef";
+constexpr TimeUs kSilenceUs = 1'000'000;  // a holder silent this long may be replaced (2 s as shipped)
 
 struct Served {
   test::TempDir dir;
   app::SteadyClock runtime_clock;
-  app::ManualClock control_clock;
   std::unique_ptr<app::Runtime> runtime;
   std::unique_ptr<Server> server;
 };
@@ -52,6 +56,7 @@ std::unique_ptr<Served> serve(std::size_t max_streams = 50) {
   o.maps = s->dir / "maps";
   o.runs = s->dir / "runs";
   o.teach.sync = false;
+  o.control.silence_us = kSilenceUs;
   auto rt = app::Runtime::make(app::Config{}, std::move(o), s->runtime_clock);
   EXPECT_TRUE(rt) << (rt ? "" : rt.error().message);
   if (!rt) return nullptr;
@@ -61,7 +66,7 @@ std::unique_ptr<Served> serve(std::size_t max_streams = 50) {
   so.token = Token{kToken, TokenSource::argument};
   so.page_dir = EVTR_WEB_PAGE_DIR;
   so.max_streams = max_streams;
-  auto server = Server::make(*s->runtime, so, s->control_clock);
+  auto server = Server::make(*s->runtime, so);
   EXPECT_TRUE(server) << (server ? "" : server.error().message);
   if (!server) return nullptr;
   s->server = std::move(*server);
@@ -250,8 +255,8 @@ TEST_F(ServerApi, ControlDecidesWhoMovesTheRobot) {
   EXPECT_EQ(a_status["control"]["you"], false);
   EXPECT_EQ(post(*c_, "reset", "", "tab-a")->status, 409);
 
-  // b goes silent for 2 s of the server's clock: a takes it back without force.
-  s_->control_clock.advance(2'000'000);
+  // b goes silent (1 s here): a takes it back without force.
+  std::this_thread::sleep_for(std::chrono::microseconds(kSilenceUs + 200'000));
   auto back = post(*c_, "take_control", "", "tab-a");
   ASSERT_EQ(back->status, 200) << back->body;
   EXPECT_EQ(body_of(back)["previous"], "tab-b");
@@ -362,6 +367,30 @@ TEST_F(ServerApi, ATeachStartedAndAbortedThroughTheApi) {
   EXPECT_EQ(c_->Get("/api/maps/api-teach/nodes/1/frame.png")->status, 200);
 }
 
+// The server's threads run ServerOptions::nicer (10) steps nicer than the process, so the
+// runtime's threads get the CPU first under load.
+TEST_F(ServerApi, ItsThreadsRunNicerThanTheRuntimes) {
+  ASSERT_EQ(c_->Get("/api/status")->status, 200);  // a pool thread has served a request
+  const auto nice_of = [](const fs::path& stat) {
+    std::ifstream in(stat);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::istringstream fields(text.substr(text.rfind(')') + 2));
+    std::string f;
+    for (int i = 3; i <= 19 && fields >> f; ++i) {
+    }
+    return std::stoi(f);  // field 19: nice
+  };
+  const int process = nice_of("/proc/self/stat");
+  int nicer = 0, same = 0;
+  for (const auto& task : fs::directory_iterator("/proc/self/task")) {
+    const int n = nice_of(task.path() / "stat");
+    if (n == std::min(process + 10, 19)) ++nicer;
+    if (n == process) ++same;
+  }
+  EXPECT_GE(nicer, 3) << "the listener, the publisher and the pool thread that answered";
+  EXPECT_GE(same, 2) << "the test's own thread and the runtime's stay as they were";
+}
+
 TEST(ServerLimits, StreamsPastTheCapAre503) {
   auto s = serve(2);
   ASSERT_TRUE(s && s->server);
@@ -412,12 +441,12 @@ TEST(ServerLimits, ANonLoopbackBindNeedsAGivenToken) {
   so.bind = "0.0.0.0";
   so.port = 0;
   so.token = Token{generate_token(), TokenSource::generated};
-  auto refused = Server::make(**rt, so, clock);  // refused before anything is bound
+  auto refused = Server::make(**rt, so);  // refused before anything is bound
   ASSERT_FALSE(refused);
   EXPECT_NE(refused.error().message.find("not a loopback address"), std::string::npos) << refused.error().message;
   so.bind = "127.0.0.1";
   so.token = Token{"short", TokenSource::argument};
-  EXPECT_FALSE(Server::make(**rt, so, clock));
+  EXPECT_FALSE(Server::make(**rt, so));
 }
 
 }  // namespace

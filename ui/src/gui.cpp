@@ -66,6 +66,10 @@ GuiApp::GuiApp(app::Runtime& runtime, const GuiOptions& options)
   teleop_limits_.w_max_radps = std::min(1.0, config_.control.limits.w_max_radps);
   rebuild_settings();
   log("info", fmt::format("maps folder {}", rt_.maps_dir().string()));
+  if (options_.take_control) {
+    if (auto taken = rt_.control().take(options_.client, false); taken) log("info", "control: this window drives");
+    else log("info", taken.error().message);
+  }
   refresh_maps();
 }
 
@@ -75,7 +79,26 @@ bool GuiApp::allowed(const char* command) const {
   return std::find(snap_->allowed.begin(), snap_->allowed.end(), command) != snap_->allowed.end();
 }
 
-bool GuiApp::drives() const { return !options_.control || !options_.control().has_value(); }
+bool GuiApp::drives() const { return rt_.control().holds(options_.client); }
+
+void GuiApp::follow_control() {
+  // An open window that holds control is heard from every frame, as a page is by its requests.
+  if (drives()) rt_.control().heard(options_.client);
+  while (auto notice = rt_.control().take_notice(options_.client)) log("warn", *notice);
+  holder_ = rt_.control().holder();
+}
+
+void GuiApp::take_control() {
+  auto taken = rt_.control().take(options_.client, true);
+  if (!taken) {
+    last_refusal_ = taken.error().message;
+    log("error", "take control: " + taken.error().message);
+  } else {
+    log("info", taken->previous.empty() ? std::string("control: this window drives")
+                                        : fmt::format("control: this window drives, taken from '{}'", taken->previous));
+  }
+  holder_ = rt_.control().holder();
+}
 
 void GuiApp::log(const std::string& level, const std::string& message) {
   log_lines_.push_back({static_cast<double>(snap_->t_us) * 1e-6, level, message});
@@ -84,7 +107,7 @@ void GuiApp::log(const std::string& level, const std::string& message) {
 
 void GuiApp::post(app::RuntimeCommand command) {
   const std::string name(app::command_name(command));
-  auto r = rt_.post(std::move(command));
+  auto r = rt_.post_as(options_.client, std::move(command));
   if (r) {
     if (name != "teleop") log("info", name + ": sent");
   } else {

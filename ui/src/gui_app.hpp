@@ -120,12 +120,15 @@ class GuiApp {
   void save_config();
   bool allowed(const char* command) const;
   bool drives() const;
+  void follow_control();
+  void take_control();
   std::shared_ptr<const LoadedMap> loaded(const std::string& name) const;
 
   app::Runtime& rt_;
   GuiOptions options_;
   std::shared_ptr<const app::RuntimeSnapshot> snap_;
   std::string state_line_;
+  std::optional<app::ControlHolder> holder_;  // who drives, as of this frame
   std::vector<ItemReport> items_;
   ImVec2 display_{1280, 800};
 

@@ -149,6 +149,7 @@ void GuiApp::frame(double now_s) {
   worker_.drain();
   snap_ = rt_.snapshot();
   take_snapshot_log();
+  follow_control();
   if (snap_->state != last_state_) {
     last_state_ = snap_->state;
     refresh_maps();  // a run ended or began: a map may have appeared or grown
@@ -186,11 +187,20 @@ void GuiApp::header_panel() {
   if (snap_->reason.empty()) ImGui::TextDisabled("no reason reported");
   else text_fit(snap_->reason, width);
   note_item("reason", true);
-  const std::string control = drives() ? "Control: this window drives"
-                                       : "Control: " + *options_.control() + " drives (this window watches; e-stop works from here)";
-  const ImVec4 control_colour = drives() ? kGreen : kAmber;
-  text_fit(control, width * 0.45f, &control_colour);
+  const bool mine = drives();
+  const std::string control =
+      mine ? "Control: this window drives"
+           : holder_ ? fmt::format("Control: '{}' drives{} (this window watches; e-stop works from here)", holder_->client,
+                                   holder_->silent ? ", silent" : "")
+                     : std::string("Control: nobody drives (this window watches; e-stop works from here)");
+  const ImVec4 control_colour = mine ? kGreen : kAmber;
+  const float take_w = mine ? 0.0f : ImGui::CalcTextSize("Take control").x + 2.0f * ImGui::GetStyle().FramePadding.x + 8.0f;
+  text_fit(control, width * 0.45f - take_w, &control_colour);
   note_item("control", true, control);
+  if (!mine) {
+    ImGui::SameLine();
+    if (button("Take control", true)) take_control();
+  }
   if (!last_refusal_.empty()) {
     ImGui::SameLine();
     text_fit("last refusal: " + last_refusal_, width * 0.55f - 8.0f, &kRed);

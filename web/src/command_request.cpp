@@ -1,5 +1,7 @@
 #include "evtr/web/command_request.hpp"
 
+#include "evtr/app/control.hpp"
+
 #include <array>
 #include <cmath>
 #include <limits>
@@ -322,9 +324,7 @@ std::string command_json(const ApiCommand& command) {
 
 bool needs_control(const ApiCommand& command) noexcept {
   const auto* c = std::get_if<app::RuntimeCommand>(&command);
-  if (c == nullptr) return false;
-  return !(std::holds_alternative<app::EStopCommand>(*c) || std::holds_alternative<app::PauseCommand>(*c) ||
-           std::holds_alternative<app::AbortCommand>(*c) || std::holds_alternative<app::TeachStopCommand>(*c));
+  return c != nullptr && app::needs_control(*c);
 }
 
 std::string error_json(const RequestError& error) {

@@ -199,19 +199,6 @@ bool OriginPolicy::origin_allowed(std::optional<std::string_view> origin, std::s
   return from && to && from->host == to->host && from->port == to->port && host_allowed(host);
 }
 
-Result<void> check_client_id(std::string_view id) {
-  const auto refuse = [&](std::string_view why) {
-    return fail(ErrorCode::invalid_argument, fmt::format("X-Evtr-Client '{}': {}", clip(id), why));
-  };
-  if (id.empty()) return refuse("empty");
-  if (id.size() > 64) return refuse("longer than 64 characters");
-  for (const char c : id) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
-    if (!ok) return refuse("only letters, digits, '_' and '-'");
-  }
-  return {};
-}
-
 std::expected<fs::path, RequestError> inside_folder(const fs::path& folder, const fs::path& candidate, std::string_view what) {
   std::error_code ec;
   const fs::path root = fs::weakly_canonical(folder, ec);

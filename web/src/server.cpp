@@ -1,5 +1,6 @@
 #include "evtr/web/server.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -11,6 +12,10 @@
 #include <sstream>
 #include <system_error>
 #include <thread>
+
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -34,6 +39,7 @@ using Handled = httplib::Server::HandlerResponse;
 
 constexpr const char* kJson = "application/json";
 constexpr const char* kClientHeader = "X-Evtr-Client";
+constexpr int kListenBacklog = 1024;  // connections waiting to be accepted (the kernel caps it at net.core.somaxconn)
 
 std::string text(const Json& j) { return j.dump(-1, ' ', false, Json::error_handler_t::replace); }
 
@@ -65,6 +71,34 @@ std::string_view status_reason(int status) {
   }
 }
 
+// Makes the calling thread `nicer` steps nicer than it is (once per thread): the server's threads
+// then yield the CPU to the runtime's source, matcher and control threads when both want it.
+void lower_this_thread(int nicer) {
+  thread_local bool lowered = false;
+  if (lowered || nicer <= 0) return;
+  lowered = true;
+  const auto tid = static_cast<id_t>(::gettid());
+  errno = 0;
+  const int now = ::getpriority(PRIO_PROCESS, tid);
+  if (errno != 0 || ::setpriority(PRIO_PROCESS, tid, std::min(now + nicer, 19)) != 0)
+    logger("web")->debug("server thread {}: cannot lower its priority ({})", tid, std::strerror(errno));
+}
+
+// cpp-httplib's pool whose threads run at the lowered priority.
+class LoweredPool final : public httplib::ThreadPool {
+ public:
+  LoweredPool(std::size_t threads, int nicer) : ThreadPool(threads), nicer_(nicer) {}
+  void enqueue(std::function<void()> fn) override {
+    ThreadPool::enqueue([nicer = nicer_, fn = std::move(fn)] {
+      lower_this_thread(nicer);
+      fn();
+    });
+  }
+
+ private:
+  int nicer_;
+};
+
 Result<std::string> read_file(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   if (!in) return fail(ErrorCode::io, p.string() + ": cannot open");
@@ -76,13 +110,13 @@ Result<std::string> read_file(const fs::path& p) {
 }  // namespace
 
 struct Server::Impl {
-  Impl(app::Runtime& rt, ServerOptions o, const app::Clock& c)
-      : runtime(rt), options(std::move(o)), arbiter(c, options.control), origin(options.bind, options.port),
+  Impl(app::Runtime& rt, ServerOptions o)
+      : runtime(rt), options(std::move(o)), arbiter(rt.control()), origin(options.bind, options.port),
         loopback(is_loopback(options.bind)) {}
 
   app::Runtime& runtime;
   ServerOptions options;
-  ControlArbiter arbiter;
+  app::ControlArbiter& arbiter;  // the runtime's: the desktop GUI goes through the same one
   OriginPolicy origin;
   bool loopback;
   StatusJsonCache cache;
@@ -146,8 +180,8 @@ struct Server::Impl {
       return Handled::Handled;
     }
     if (const auto client = header(req, kClientHeader)) {
-      if (auto ok = check_client_id(*client); !ok) {
-        reply(res, {400, kClientHeader, ok.error().message});
+      if (auto ok = app::check_client_id(*client); !ok) {
+        reply(res, {400, kClientHeader, std::string(kClientHeader) + ": " + ok.error().message});
         return Handled::Handled;
       }
       arbiter.heard(*client);
@@ -235,8 +269,9 @@ struct Server::Impl {
       out["control"] = control_json(client);
       res.status = 200;
     } else {
-      if (auto ok = arbiter.authorise(client, *parsed); !ok) return reply(res, request_error(ok.error(), "control"));
-      if (auto ok = runtime.post(std::get<app::RuntimeCommand>(*parsed)); !ok) return reply(res, request_error(ok.error()));
+      const auto& command = std::get<app::RuntimeCommand>(*parsed);
+      if (auto ok = arbiter.authorise(client, command); !ok) return reply(res, request_error(ok.error(), "control"));
+      if (auto ok = runtime.post(command); !ok) return reply(res, request_error(ok.error()));
       out["accepted"] = name;
       out["command"] = Json::parse(command_json(*parsed));
       res.status = 202;
@@ -377,35 +412,55 @@ struct Server::Impl {
   }
 };
 
-Result<std::unique_ptr<Server>> Server::make(app::Runtime& runtime, ServerOptions options, const app::Clock& clock) {
+Result<std::unique_ptr<Server>> Server::make(app::Runtime& runtime, ServerOptions options) {
   if (auto ok = check_bind(options.bind, options.token.source); !ok) return std::unexpected(ok.error());
   if (auto ok = check_token(options.token.value, to_string(options.token.source)); !ok) return std::unexpected(ok.error());
   if (options.port < 0 || options.port > 65535)
     return fail(ErrorCode::invalid_argument, fmt::format("--port {}: not a port (1 to 65535)", options.port));
   if (options.max_streams < 1 || options.request_threads < 1 || !(options.stream_rate_hz > 0.0 && options.stream_rate_hz <= 1000.0) ||
-      options.io_timeout_s < 1)
-    return fail(ErrorCode::invalid_argument, "server options: streams, request threads, stream rate and timeouts must be positive");
-  auto impl = std::make_unique<Impl>(runtime, std::move(options), clock);
+      options.io_timeout_s < 1 || options.nicer < 0 || options.nicer > 19)
+    return fail(ErrorCode::invalid_argument,
+                "server options: streams, request threads, stream rate and timeouts must be positive, nicer 0 to 19");
+  auto impl = std::make_unique<Impl>(runtime, std::move(options));
   Impl& s = *impl;
   const std::size_t threads = s.options.max_streams + s.options.request_threads;
-  s.http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  s.http.new_task_queue = [threads, nicer = s.options.nicer] { return new LoweredPool(threads, nicer); };
   s.http.set_payload_max_length(kMaxCommandBodyBytes);
+  // A response goes out in two writes (headers, body): without TCP_NODELAY the second waits for the
+  // client's delayed ACK of the first, 40 ms on Linux, on every keep-alive request.
+  s.http.set_tcp_nodelay(true);
   s.http.set_read_timeout(s.options.io_timeout_s, 0);
   s.http.set_write_timeout(s.options.io_timeout_s, 0);
   s.http.set_keep_alive_timeout(s.options.io_timeout_s);
   s.routes();
   if (!s.options.page_dir.empty() && !s.http.set_mount_point("/", s.options.page_dir.string()))
     return fail(ErrorCode::not_found, s.options.page_dir.string() + ": the page's folder does not exist");
+  // Debian's cpp-httplib is a shared library built to listen with a backlog of 5: 200 clients
+  // connecting at once overflow it and wait out SYN retransmits (1 s, then 3 s). Listening again
+  // on the bound socket with a longer backlog raises it (Linux allows it on a listening socket).
+  int listening = -1;
+  s.http.set_socket_options([&listening](socket_t sock) {
+    httplib::default_socket_options(sock);
+    listening = sock;
+  });
   const bool bound = s.options.port == 0 ? (s.port = s.http.bind_to_any_port(s.options.bind)) > 0
                                          : s.http.bind_to_port(s.options.bind, s.options.port);
+  if (bound && listening >= 0 && ::listen(listening, kListenBacklog) != 0)
+    logger("web")->warn("listen backlog: stays at cpp-httplib's 5 ({})", std::strerror(errno));
   if (!bound)
     return fail(ErrorCode::io, fmt::format("--bind {} --port {}: cannot listen there ({})", s.options.bind, s.options.port,
                                            std::strerror(errno)));
   if (s.options.port != 0) s.port = s.options.port;
   // The Host check needs the port actually bound.
   s.origin = OriginPolicy(s.options.bind, s.port);
-  s.publisher = std::thread([&s] { s.publish_loop(); });
-  s.listener = std::thread([&s] { s.http.listen_after_bind(); });
+  s.publisher = std::thread([&s] {
+    lower_this_thread(s.options.nicer);
+    s.publish_loop();
+  });
+  s.listener = std::thread([&s] {
+    lower_this_thread(s.options.nicer);
+    s.http.listen_after_bind();
+  });
   // stop() before the listener runs would leave it listening for ever: wait until it runs.
   for (int i = 0; i < 5000 && !s.http.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   if (!s.http.is_running()) {

@@ -47,16 +47,18 @@ Result<void> check(const RuntimeOptions& o) {
   if (!(o.idle_rate_hz >= 1.0 && o.idle_rate_hz <= 1000.0)) return fail(ErrorCode::invalid_argument, "idle_rate_hz: must be 1..1000 Hz");
   if (o.maps.empty()) return fail(ErrorCode::invalid_argument, "--maps: empty");
   if (o.runs.empty()) return fail(ErrorCode::invalid_argument, "--runs: empty");
+  if (o.control.silence_us <= 0) return fail(ErrorCode::invalid_argument, "control silence: must be positive");
   if (o.devices.kind == DeviceSpec::Kind::sim && !o.world)
     return fail(ErrorCode::invalid_argument, "--source sim:" + o.devices.world + ": the runtime needs the world loaded");
   return check(o.repeat);
 }
 
 struct Runtime::Impl {
-  Impl(const Config& c, RuntimeOptions o, const Clock& k) : options(std::move(o)), clock(k), config(c) {}
+  Impl(const Config& c, RuntimeOptions o, const Clock& k) : options(std::move(o)), clock(k), control(k, options.control), config(c) {}
 
   RuntimeOptions options;
   const Clock& clock;
+  ControlArbiter control;  // thread-safe itself
 
   mutable std::mutex mutex;  // everything below
   std::condition_variable wake;
@@ -348,6 +350,13 @@ Result<void> Runtime::post(RuntimeCommand command) {
   if (impl_->stopping) return fail(ErrorCode::state, std::string(command_name(command)) + ": the runtime is shutting down");
   return impl_->accept(std::move(command));
 }
+
+Result<void> Runtime::post_as(std::string_view client, RuntimeCommand command) {
+  if (auto ok = impl_->control.authorise(client, command); !ok) return ok;
+  return post(std::move(command));
+}
+
+ControlArbiter& Runtime::control() noexcept { return impl_->control; }
 
 std::shared_ptr<const RuntimeSnapshot> Runtime::snapshot() const { return impl_->board.get(); }
 

@@ -69,10 +69,6 @@ struct FrameReport {
   std::shared_ptr<const app::RuntimeSnapshot> snapshot;  ///< the snapshot the frame showed
 };
 
-/// Who drives the robot. The web server's control rule (one client drives at a time) plugs in
-/// here; without it this window drives.
-using ControlHolder = std::function<std::optional<std::string>()>;  ///< nullopt: this window; else who
-
 /// How the GUI runs.
 struct GuiOptions {
   int width = 1280;                        ///< window size, pixels
@@ -83,7 +79,10 @@ struct GuiOptions {
   int frames = 0;                          ///< 0: run until the window is closed (or the script ends)
   std::vector<ScriptStep> script;          ///< scripted input; the GUI exits when it ends
   std::string script_name = "script";      ///< its file, for the errors of its steps ("steps.txt:3: ...")
-  ControlHolder control;                   ///< who drives (empty: this window)
+  /// This window's client id with the runtime's control arbiter (Runtime::control()): one client
+  /// drives at a time, a browser tab or this window alike.
+  std::string client = "desktop";
+  bool take_control = true;                ///< take control at start when nobody holds it
   /// Called after every frame; returning false closes the window (tests).
   std::function<bool(const FrameReport&)> on_frame;
 };

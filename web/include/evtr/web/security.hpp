@@ -95,9 +95,6 @@ class OriginPolicy {
   int port_;
 };
 
-/// A client id (X-Evtr-Client header): 1 to 64 letters, digits, '_' and '-'.
-Result<void> check_client_id(std::string_view id);
-
 /// The folder of map `name` in `maps_dir`: check_map_name, then the folder resolved (symlinks
 /// followed) must lie inside the resolved maps folder (else 403) and exist (else 404).
 std::expected<std::filesystem::path, RequestError> map_folder(const std::filesystem::path& maps_dir, std::string_view name);

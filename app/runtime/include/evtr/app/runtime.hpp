@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "evtr/app/clock.hpp"
+#include "evtr/app/control.hpp"
 #include "evtr/app/config.hpp"
 #include "evtr/app/devices.hpp"
 #include "evtr/app/live_repeat.hpp"
@@ -34,6 +35,7 @@ struct RuntimeOptions {
   LiveTeachOptions teach;                ///< rates and safety timeouts of a teach (teleop and overwrite come with teach_start)
   LiveRepeatOptions repeat;              ///< rates and safety timeouts of a repeat (method, seed, laps come with repeat_start)
   double idle_rate_hz = 20.0;            ///< snapshot rate while nothing runs
+  ControlOptions control;                ///< who drives: the arbiter every client goes through (post_as)
   /// Called on the runtime's thread when a repeat has ended, with its run directory (`evtr serve`
   /// draws the run's plots with it; the runtime itself links no plotting library).
   std::function<void(const SimRepeatResult&, const std::filesystem::path&)> on_repeat_done;
@@ -69,6 +71,12 @@ class Runtime {
   /// has a bad value (invalid_argument); otherwise it is carried out in order (a run's control loop
   /// may still refuse it later, say when the state moved on meanwhile: then the snapshot's log says so).
   Result<void> post(RuntimeCommand command);
+  /// post() from `client` (a browser tab, a script, the desktop GUI): a command that needs control
+  /// (needs_control) is refused unless `client` holds it (ErrorCode::state naming who does, the
+  /// server's 409). post() itself is for the process's own drivers and tests.
+  Result<void> post_as(std::string_view client, RuntimeCommand command);
+  /// Who drives: the one arbiter every client of this runtime goes through.
+  ControlArbiter& control() noexcept;
   /// The newest snapshot (never null).
   std::shared_ptr<const RuntimeSnapshot> snapshot() const;
   /// The maps folder's maps, by name.

@@ -1,9 +1,10 @@
 #pragma once
-/// Control arbitration (docs/http-api.md, "Control"): one client drives at a time. A client takes
-/// control when nobody holds it, when the holder released it, or when the holder has been silent
-/// for 2 s; with force it takes it anyway, and the former holder is told. Commands that can move
-/// the robot (needs_control) from any other client are refused; estop, pause, abort and teach_stop
-/// are accepted from every client with the token.
+/// Control arbitration (docs/runtime.md, "Who drives"): one client drives at a time, whether it
+/// is a browser tab, a script or the desktop GUI. A client takes control when nobody holds it,
+/// when the holder released it, or when the holder has been silent for 2 s; with force it takes
+/// it anyway, and the former holder is told. Commands that can move the robot (needs_control)
+/// from any other client are refused; estop, pause, abort and teach_stop are accepted from every
+/// client. The runtime owns one arbiter (Runtime::control()) and checks it in Runtime::post_as().
 
 #include <cstddef>
 #include <mutex>
@@ -14,10 +15,10 @@
 #include <vector>
 
 #include "evtr/app/clock.hpp"
+#include "evtr/app/runtime_commands.hpp"
 #include "evtr/common/result.hpp"
-#include "evtr/web/command_request.hpp"
 
-namespace evtr::web {
+namespace evtr::app {
 
 /// The arbiter's settings.
 struct ControlOptions {
@@ -39,12 +40,20 @@ struct ControlGrant {
   bool forced = false;   ///< it was taken from a holder that was not silent
 };
 
+/// A client id: 1 to 64 letters, digits, '_' and '-' (the page sends one per tab in its
+/// X-Evtr-Client header; the desktop GUI is "desktop").
+Result<void> check_client_id(std::string_view id);
+
+/// True for the commands that can move the robot or change what it does, which only the holder of
+/// control may send: all but estop, pause, abort and teach_stop (which stop it).
+bool needs_control(const RuntimeCommand& command) noexcept;
+
 /// The arbiter. Pure (no I/O, time from the injected clock). Thread-safe: the server's request
-/// threads call it concurrently; the mutex guards the holder and the notices.
+/// threads and the GUI's thread call it concurrently; the mutex guards the holder and the notices.
 class ControlArbiter {
  public:
   /// An arbiter on `clock` (which must outlive it); nobody holds control.
-  explicit ControlArbiter(const app::Clock& clock, ControlOptions options = {});
+  explicit ControlArbiter(const Clock& clock, ControlOptions options = {});
 
   /// take_control from `client`. Granted when nobody holds it, when `client` holds it already
   /// (renewal), when the holder is silent, or with `force`; the replaced holder gets a notice.
@@ -61,10 +70,13 @@ class ControlArbiter {
 
   /// May `client` send `command` now? Commands that do not need control always may; the others
   /// only from the holder (ErrorCode::state, 409, naming who holds control). Counts as heard().
-  Result<void> authorise(std::string_view client, const ApiCommand& command);
+  Result<void> authorise(std::string_view client, const RuntimeCommand& command);
 
   /// The holder now, or nullopt when nobody holds control.
   std::optional<ControlHolder> holder() const;
+
+  /// True when `client` holds control now.
+  bool holds(std::string_view client) const;
 
   /// The oldest notice for `client` ("control taken by B (forced)"), removed; nullopt when none.
   std::optional<std::string> take_notice(std::string_view client);
@@ -73,11 +85,11 @@ class ControlArbiter {
   bool silent_locked(TimeUs now) const;
   void notify_locked(std::string client, std::string message);
 
-  const app::Clock& clock_;
+  const Clock& clock_;
   ControlOptions options_;
   mutable std::mutex mutex_;
   std::optional<ControlHolder> holder_;                       // guarded by mutex_
   std::vector<std::pair<std::string, std::string>> notices_;  // guarded by mutex_: (client, message), oldest first
 };
 
-}  // namespace evtr::web
+}  // namespace evtr::app

@@ -6,24 +6,19 @@
 
 #include <gtest/gtest.h>
 
-#include "evtr/web/control.hpp"
+#include "evtr/app/control.hpp"
 
-namespace evtr::web {
+namespace evtr::app {
 namespace {
 
-ApiCommand parsed(std::string_view name, std::string_view body = "") {
-  auto c = parse_command(name, body);
-  EXPECT_TRUE(c.has_value()) << name;
-  return c ? *c : ApiCommand{ReleaseControlRequest{}};
-}
-
-ApiCommand teleop() { return parsed("teleop", R"({"v_mps": 0.2, "w_radps": 0})"); }
+RuntimeCommand teleop() { return TeleopCommand{0.2, 0.0}; }
+RuntimeCommand estop() { return EStopCommand{}; }
 
 constexpr TimeUs kMs = 1000;
 
 class Control : public ::testing::Test {
  protected:
-  app::ManualClock clock_;
+  ManualClock clock_;
   ControlArbiter arbiter_{clock_};
 };
 
@@ -144,37 +139,36 @@ TEST_F(Control, ReleaseFreesItAndOnlyTheHolderMayRelease) {
 }
 
 TEST_F(Control, CommandsThatMoveTheRobotNeedControl) {
-  const std::vector<ApiCommand> moving = {parsed("teach_start", R"({"map": "m"})"), parsed("repeat_start", R"({"map": "m"})"),
-                                          parsed("resume"), parsed("reset"), teleop(),
-                                          parsed("set_param", R"({"key": "repeat.g_theta", "value": 0.004})")};
-  const std::vector<ApiCommand> stopping = {parsed("estop"), parsed("pause"), parsed("abort"), parsed("teach_stop")};
+  const std::vector<RuntimeCommand> moving = {TeachStartCommand{.map = "m"}, RepeatStartCommand{.map = "m"}, ResumeCommand{},
+                                              ResetCommand{}, teleop(), SetParamCommand{"repeat.g_theta", "0.004"}};
+  const std::vector<RuntimeCommand> stopping = {EStopCommand{}, PauseCommand{}, AbortCommand{}, TeachStopCommand{}};
   // Nobody holds control: every moving command is refused, every stopping one accepted.
-  for (const ApiCommand& c : moving) {
+  for (const RuntimeCommand& c : moving) {
     auto r = arbiter_.authorise("a", c);
-    ASSERT_FALSE(r.has_value()) << api_command_name(c);
+    ASSERT_FALSE(r.has_value()) << command_name(c);
     EXPECT_EQ(r.error().code, ErrorCode::state);
-    EXPECT_EQ(r.error().message, std::string(api_command_name(c)) + " needs control: nobody holds it, send take_control first");
+    EXPECT_EQ(r.error().message, std::string(command_name(c)) + " needs control: nobody holds it, send take_control first");
   }
-  for (const ApiCommand& c : stopping) EXPECT_TRUE(arbiter_.authorise("a", c).has_value()) << api_command_name(c);
+  for (const RuntimeCommand& c : stopping) EXPECT_TRUE(arbiter_.authorise("a", c).has_value()) << command_name(c);
   // a holds it: a may move the robot, b may not, and both may stop it.
   ASSERT_TRUE(arbiter_.take("a", false));
-  for (const ApiCommand& c : moving) {
-    EXPECT_TRUE(arbiter_.authorise("a", c).has_value()) << api_command_name(c);
+  for (const RuntimeCommand& c : moving) {
+    EXPECT_TRUE(arbiter_.authorise("a", c).has_value()) << command_name(c);
     auto r = arbiter_.authorise("b", c);
-    ASSERT_FALSE(r.has_value()) << api_command_name(c);
+    ASSERT_FALSE(r.has_value()) << command_name(c);
     EXPECT_NE(r.error().message.find("'a' holds it"), std::string::npos) << r.error().message;
   }
-  for (const ApiCommand& c : stopping) {
+  for (const RuntimeCommand& c : stopping) {
     EXPECT_TRUE(arbiter_.authorise("a", c).has_value());
-    EXPECT_TRUE(arbiter_.authorise("b", c).has_value()) << api_command_name(c) << " from a client without control";
-    EXPECT_TRUE(arbiter_.authorise("", c).has_value()) << api_command_name(c) << " from a client with no id";
+    EXPECT_TRUE(arbiter_.authorise("b", c).has_value()) << command_name(c) << " from a client without control";
+    EXPECT_TRUE(arbiter_.authorise("", c).has_value()) << command_name(c) << " from a client with no id";
   }
 }
 
 TEST_F(Control, EStopIsAcceptedFromEveryoneWhateverTheHolder) {
   ASSERT_TRUE(arbiter_.take("a", false));
   for (const std::string_view client : {"a", "b", "", "someone-else"})
-    EXPECT_TRUE(arbiter_.authorise(client, parsed("estop")).has_value()) << client;
+    EXPECT_TRUE(arbiter_.authorise(client, estop()).has_value()) << client;
   EXPECT_EQ(arbiter_.holder()->client, "a") << "an e-stop does not move control";
 }
 
@@ -187,6 +181,15 @@ TEST_F(Control, ASilentHolderStillDrivesUntilSomeoneTakesIt) {
   EXPECT_FALSE(arbiter_.take("b", false).has_value());
 }
 
+TEST(ClientId, Format) {
+  EXPECT_TRUE(check_client_id("tab-3f9c_1").has_value());
+  EXPECT_TRUE(check_client_id(std::string(64, 'a')).has_value());
+  for (const std::string& id : {std::string(), std::string(65, 'a'), std::string("a b"), std::string("a/b"), std::string("é"),
+                               std::string("a\nb")})
+    EXPECT_FALSE(check_client_id(id).has_value()) << id;
+  EXPECT_NE(check_client_id("a b").error().message.find("client id 'a b'"), std::string::npos);
+}
+
 TEST_F(Control, BadClientIdsCannotTakeControl) {
   for (const std::string_view id : {"", "a b", "../x"}) {
     auto r = arbiter_.take(id, true);
@@ -197,7 +200,7 @@ TEST_F(Control, BadClientIdsCannotTakeControl) {
 }
 
 TEST_F(Control, NoticesAreBoundedAndPerClient) {
-  app::ManualClock clock;
+  ManualClock clock;
   ControlArbiter arbiter(clock, ControlOptions{2'000'000, 3});
   // c0 .. c4 each take by force from the one before: four notices, the oldest dropped past three.
   for (int i = 0; i < 5; ++i) ASSERT_TRUE(arbiter.take("c" + std::to_string(i), true));
@@ -215,7 +218,7 @@ TEST_F(Control, NoticesAreBoundedAndPerClient) {
 }
 
 TEST_F(Control, TheSilenceIsConfigurable) {
-  app::ManualClock clock;
+  ManualClock clock;
   ControlArbiter arbiter(clock, ControlOptions{500'000, 64});
   ASSERT_TRUE(arbiter.take("a", false));
   clock.advance(499 * kMs);
@@ -237,4 +240,4 @@ TEST_F(Control, ConcurrentTakersGetOneHolder) {
 }
 
 }  // namespace
-}  // namespace evtr::web
+}  // namespace evtr::app

@@ -1,14 +1,32 @@
-#include "evtr/web/control.hpp"
+#include "evtr/app/control.hpp"
 
 #include <fmt/format.h>
 
-#include "evtr/web/security.hpp"
-
-namespace evtr::web {
+namespace evtr::app {
 
 namespace {
 double seconds(TimeUs us) { return static_cast<double>(us) * 1e-6; }
+
+std::string clip(std::string_view s) { return std::string(s.substr(0, 64)) + (s.size() > 64 ? "..." : ""); }
 }  // namespace
+
+Result<void> check_client_id(std::string_view id) {
+  const auto refuse = [&](std::string_view why) {
+    return fail(ErrorCode::invalid_argument, fmt::format("client id '{}': {}", clip(id), why));
+  };
+  if (id.empty()) return refuse("empty");
+  if (id.size() > 64) return refuse("longer than 64 characters");
+  for (const char c : id) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+    if (!ok) return refuse("only letters, digits, '_' and '-'");
+  }
+  return {};
+}
+
+bool needs_control(const RuntimeCommand& command) noexcept {
+  return !(std::holds_alternative<EStopCommand>(command) || std::holds_alternative<PauseCommand>(command) ||
+           std::holds_alternative<AbortCommand>(command) || std::holds_alternative<TeachStopCommand>(command));
+}
 
 ControlArbiter::ControlArbiter(const app::Clock& clock, ControlOptions options) : clock_(clock), options_(options) {}
 
@@ -60,13 +78,13 @@ void ControlArbiter::heard(std::string_view client) {
   if (holder_ && holder_->client == client) holder_->heard_us = now;
 }
 
-Result<void> ControlArbiter::authorise(std::string_view client, const ApiCommand& command) {
+Result<void> ControlArbiter::authorise(std::string_view client, const RuntimeCommand& command) {
   const TimeUs now = clock_.now_us();
   std::lock_guard lock(mutex_);
   const bool holds = holder_ && holder_->client == client;
   if (holds) holder_->heard_us = now;
   if (!needs_control(command) || holds) return {};
-  const std::string_view name = api_command_name(command);
+  const std::string_view name = command_name(command);
   if (!holder_) return fail(ErrorCode::state, fmt::format("{} needs control: nobody holds it, send take_control first", name));
   return fail(ErrorCode::state, fmt::format("{} needs control: '{}' holds it (take_control, with {{\"force\": true}} "
                                             "unless it is silent for {:.1f} s)",
@@ -82,6 +100,11 @@ std::optional<ControlHolder> ControlArbiter::holder() const {
   return h;
 }
 
+bool ControlArbiter::holds(std::string_view client) const {
+  std::lock_guard lock(mutex_);
+  return holder_ && holder_->client == client;
+}
+
 std::optional<std::string> ControlArbiter::take_notice(std::string_view client) {
   std::lock_guard lock(mutex_);
   for (auto it = notices_.begin(); it != notices_.end(); ++it)
@@ -93,4 +116,4 @@ std::optional<std::string> ControlArbiter::take_notice(std::string_view client) 
   return std::nullopt;
 }
 
-}  // namespace evtr::web
+}  // namespace evtr::app
