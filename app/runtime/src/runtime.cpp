@@ -14,6 +14,8 @@
 #include <thread>
 #include <variant>
 
+#include <malloc.h>
+
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
@@ -320,6 +322,9 @@ void Runtime::Impl::loop() {
     lock.unlock();
     if (const auto* t = std::get_if<TeachStartCommand>(&c)) run_teach(*t);
     else run_repeat(std::get<RepeatStartCommand>(c));
+    // A run's threads leave their freed memory in glibc's per-thread arenas; without this a
+    // long-lived runtime grew by 5-10 MiB a repeat (docs/performance.md, "Memory between runs").
+    ::malloc_trim(0);
     lock.lock();
   }
 }
