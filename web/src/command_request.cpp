@@ -1,7 +1,5 @@
 #include "evtr/web/command_request.hpp"
 
-#include "evtr/app/control.hpp"
-
 #include <array>
 #include <cmath>
 #include <limits>

@@ -23,11 +23,6 @@ Result<void> check_client_id(std::string_view id) {
   return {};
 }
 
-bool needs_control(const RuntimeCommand& command) noexcept {
-  return !(std::holds_alternative<EStopCommand>(command) || std::holds_alternative<PauseCommand>(command) ||
-           std::holds_alternative<AbortCommand>(command) || std::holds_alternative<TeachStopCommand>(command));
-}
-
 ControlArbiter::ControlArbiter(const app::Clock& clock, ControlOptions options) : clock_(clock), options_(options) {}
 
 bool ControlArbiter::silent_locked(TimeUs now) const { return holder_ && now - holder_->heard_us >= options_.silence_us; }

@@ -58,4 +58,9 @@ Result<void> check_map_name(std::string_view name) {
   return {};
 }
 
+bool needs_control(const RuntimeCommand& command) noexcept {
+  return !(std::holds_alternative<EStopCommand>(command) || std::holds_alternative<PauseCommand>(command) ||
+           std::holds_alternative<AbortCommand>(command) || std::holds_alternative<TeachStopCommand>(command));
+}
+
 }  // namespace evtr::app

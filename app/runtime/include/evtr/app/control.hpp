@@ -2,7 +2,8 @@
 /// Control arbitration (docs/runtime.md, "Who drives"): one client drives at a time, whether it
 /// is a browser tab, a script or the desktop GUI. A client takes control when nobody holds it,
 /// when the holder released it, or when the holder has been silent for 2 s; with force it takes
-/// it anyway, and the former holder is told. Commands that can move the robot (needs_control)
+/// it anyway, and the former holder is told. Commands that can move the robot (needs_control,
+/// runtime_commands.hpp)
 /// from any other client are refused; estop, pause, abort and teach_stop are accepted from every
 /// client. The runtime owns one arbiter (Runtime::control()) and checks it in Runtime::post_as().
 
@@ -43,10 +44,6 @@ struct ControlGrant {
 /// A client id: 1 to 64 letters, digits, '_' and '-' (the page sends one per tab in its
 /// X-Evtr-Client header; the desktop GUI is "desktop").
 Result<void> check_client_id(std::string_view id);
-
-/// True for the commands that can move the robot or change what it does, which only the holder of
-/// control may send: all but estop, pause, abort and teach_stop (which stop it).
-bool needs_control(const RuntimeCommand& command) noexcept;
 
 /// The arbiter. Pure (no I/O, time from the injected clock). Thread-safe: the server's request
 /// threads and the GUI's thread call it concurrently; the mutex guards the holder and the notices.

@@ -64,6 +64,11 @@ using RuntimeCommand =
 /// "repeat_start".
 std::string_view command_name(const RuntimeCommand& command) noexcept;
 
+/// True for the commands that can move the robot or change what it does, which only the holder of
+/// control may send (ControlArbiter, control.hpp): all but estop, pause, abort and teach_stop,
+/// which stop it.
+bool needs_control(const RuntimeCommand& command) noexcept;
+
 /// The commands the runtime accepts in `state`, by name (front-ends grey out the others).
 std::vector<std::string> allowed_commands(MissionState state);
 
