@@ -11,6 +11,12 @@ add_library(evtr_imgui_backends STATIC
 target_link_libraries(evtr_imgui_backends PUBLIC PkgConfig::IMGUI PkgConfig::GLFW3 OpenGL::GL ${CMAKE_DL_LIBS})
 target_include_directories(evtr_imgui_backends PUBLIC /usr/include/imgui/backends)
 target_compile_options(evtr_imgui_backends PRIVATE -w)
+# Debian's imgui_impl_opengl3_loader.h (1.86) indexes one past its 53-entry array of GL procedures
+# while loading them (UBSan: "index 53 out of bounds"), in the asan preset's GUI runs. It is the
+# library's code, not ours: built without UBSan's bounds check.
+if(CMAKE_CXX_FLAGS MATCHES "sanitize=[^ ]*undefined")
+  set_source_files_properties(${EVTR_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=bounds")
+endif()
 
 file(GLOB EVTR_UI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(evtr_ui STATIC ${EVTR_UI_SOURCES})

@@ -45,7 +45,10 @@ TEST(DemoCli, TeachesRepeatsAndSumsUp) {
   ASSERT_TRUE(std::regex_search(r.out, m, std::regex("demo: success .* mean cross-track error ([0-9.]+) cm .* ([0-9]+) corrections/s, match latency p50 ([0-9]+) us")))
       << r.out;
   EXPECT_LE(std::stod(m[1]), 5.0);
+  // The rate is the machine's: under a sanitizer (5-15x slower) it is not checked.
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
   EXPECT_GT(std::stod(m[2]), 300.0);
+#endif
   EXPECT_TRUE(fs::exists(dir / "demo" / "maps" / "smoke" / "map.yaml"));
   EXPECT_TRUE(fs::exists(dir / "demo" / "runs" / "smoke-1" / "result.json"));
   EXPECT_TRUE(fs::exists(dir / "demo" / "runs" / "smoke-1" / "trajectory.png"));

@@ -44,7 +44,10 @@ TEST(LiveCli, TeachThenRepeatInRealTime) {
   const auto r = nlohmann::json::parse(slurp(dir / "run" / "result.json"));
   EXPECT_TRUE(r["success"].get<bool>());
   EXPECT_LE(r["xte_mean_m"].get<double>(), 0.05);
+  // The rate is the machine's: under a sanitizer (5-15x slower) it is not checked.
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
   EXPECT_GT(r["correction_rate_hz"].get<double>(), 300.0);
+#endif
   std::printf("live teach + repeat: XTE mean %.2f cm, %.0f corrections/s\n", 100.0 * r["xte_mean_m"].get<double>(),
               r["correction_rate_hz"].get<double>());
 
