@@ -73,12 +73,13 @@ TEST_F(LiveRepeatSmoke, RepeatsInRealTimeWithCorrections) {
               100 * s.xte_mean_m, s.correction_rate_hz, run->duration_s, run->wall_s);
   EXPECT_TRUE(s.success) << run->detail;
   EXPECT_LE(s.xte_mean_m, 0.05);
-  EXPECT_GT(s.correction_rate_hz, 300.0);
   EXPECT_GE(run->start_node, 0);
-  // Real time: the simulated time took about as long on the wall clock. Not under ThreadSanitizer,
-  // whose 5-15x slowdown the simulator absorbs by slowing the clock it publishes (it never skips
-  // physics): there the run took 249 s for 26 s and still succeeded, which is the rule.
-#if !defined(__SANITIZE_THREAD__)
+  // Real time: the simulated time took about as long on the wall clock, at a correction rate the
+  // machine sets. Neither is checked under a sanitizer, whose 5-15x slowdown the simulator absorbs
+  // by slowing the clock it publishes (it never skips physics): under TSan the run took 249 s for
+  // 26 s and still succeeded, which is the rule; under ASan it corrected 182 times a second.
+#if !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
+  EXPECT_GT(s.correction_rate_hz, 300.0);
   EXPECT_NEAR(run->wall_s, run->duration_s, 0.2 * run->duration_s + 1.0);
 #endif
   const auto snap = (*live)->snapshot();

@@ -78,8 +78,8 @@ std::string enum_choices() {
 // unknown ones can be reported with their full path.
 class Reader {
  public:
-  Reader(const YAML::Node& node, std::string path, const std::string& file, std::string& error)
-      : node_(node), path_(std::move(path)), file_(file), error_(error) {}
+  Reader(const YAML::Node& node, std::string path, std::string file, std::string& error)
+      : node_(node), path_(std::move(path)), file_(std::move(file)), error_(error) {}
 
   template <class T>
   void field(const char* key, T& value, const char* /*comment*/) {
@@ -146,7 +146,7 @@ class Reader {
 
   YAML::Node node_;
   std::string path_;
-  const std::string& file_;
+  std::string file_;  // a copy: with_setting passes a literal, whose temporary ends with the constructor
   std::string& error_;
   std::set<std::string> known_;
 };
