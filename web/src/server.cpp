@@ -269,9 +269,12 @@ struct Server::Impl {
       out["control"] = control_json(client);
       res.status = 200;
     } else {
+      // The same path as the desktop GUI's: the runtime checks control, then the command.
       const auto& command = std::get<app::RuntimeCommand>(*parsed);
-      if (auto ok = arbiter.authorise(client, command); !ok) return reply(res, request_error(ok.error(), "control"));
-      if (auto ok = runtime.post(command); !ok) return reply(res, request_error(ok.error()));
+      if (auto ok = runtime.post_as(client, command); !ok) {
+        const bool control = app::needs_control(command) && !arbiter.holds(client);
+        return reply(res, request_error(ok.error(), control ? "control" : ""));
+      }
       out["accepted"] = name;
       out["command"] = Json::parse(command_json(*parsed));
       res.status = 202;
