@@ -18,7 +18,7 @@
 #include <thread>
 #include <utility>
 
-#include "evtr/app/clock.hpp"
+#include "evtr/hw/clock.hpp"
 #include "evtr/app/snapshot.hpp"
 #include "evtr/common/result.hpp"
 
@@ -31,7 +31,7 @@ class ClockStepper {
   static constexpr std::chrono::seconds kTickDeadline{120};
 
   /// Steps `clock` (which the driver was made with) at the driver's control rate.
-  ClockStepper(app::ManualClock& clock, double control_rate_hz)
+  ClockStepper(ManualClock& clock, double control_rate_hz)
       : clock_(clock), period_us_(std::max<TimeUs>(1, static_cast<TimeUs>(std::llround(1e6 / control_rate_hz)))) {}
   ClockStepper(const ClockStepper&) = delete;
   ClockStepper& operator=(const ClockStepper&) = delete;
@@ -153,7 +153,7 @@ class ClockStepper {
     thread_ = {};
   }
 
-  app::ManualClock& clock_;
+  ManualClock& clock_;
   TimeUs period_us_;
   std::atomic<bool> interrupt_{false};
   std::mutex mutex_;

@@ -7,7 +7,7 @@
 #include <tuple>
 #include <vector>
 
-#include "evtr/app/clock.hpp"
+#include "evtr/hw/clock.hpp"
 #include "evtr/app/config.hpp"
 #include "evtr/app/queues.hpp"
 #include "evtr/app/runtime_commands.hpp"

@@ -2,6 +2,10 @@
 // decoder), numbered as there.
 #include <gtest/gtest.h>
 
+#include <type_traits>
+#include <variant>
+#include <vector>
+
 #include "evtr/hw/scout/codec.hpp"
 #include "scout_test_util.hpp"
 
@@ -128,6 +132,31 @@ TEST(ScoutCanGolden, EncodedCommandsDecodeBack) {
   EXPECT_EQ(decoded<LightCommand>(command(0x121, {0x01, 0x03, 0x1E, 0x03, 0x28, 0, 0, 0})).lights,
             (Lights{true, LightMode::custom, 30, LightMode::custom, 40, 0}));
   EXPECT_EQ(decoded<ErrorClear>(command(0x441, {0, 0, 0, 0, 0, 0, 0, 0})).target, ErrorClearTarget::all);
+}
+
+// The simulated firmware speaks with the same encoder: every robot-side golden frame decodes and
+// encodes back to its bytes.
+TEST(ScoutCanGolden, RobotFramesEncodeBackToTheirBytes) {
+  const std::vector<CanFrame> frames = {
+      frame(0x221, {0x01, 0xF4, 0xFF, 0x38, 0, 0, 0, 0}),          frame(0x211, {0x00, 0x01, 0x01, 0x0A, 0x00, 0x05, 0x00, 0x2A}),
+      frame(0x211, {0x01, 0x03, 0x00, 0xF5, 0x01, 0x04, 0x00, 0x07}), frame(0x311, {0x00, 0x00, 0x30, 0x39, 0xFF, 0xFF, 0xFF, 0x9C}),
+      frame(0x241, {0xA6, 0x00, 0x64, 0x9C, 0x00, 0x00, 0x00, 0x05}), frame(0x361, {0x55, 0x64, 0x01, 0x04, 0xFF, 0xEC, 0x01, 0x0E}),
+  };
+  for (const CanFrame& f : frames) {
+    auto m = decode(f);
+    ASSERT_TRUE(m.has_value()) << format_id(f);
+    const CanFrame back = std::visit(
+        [](const auto& msg) -> CanFrame {
+          using M = std::decay_t<decltype(msg)>;
+          if constexpr (std::is_same_v<M, SystemState> || std::is_same_v<M, MotionState> || std::is_same_v<M, Odometry> ||
+                        std::is_same_v<M, RcState> || std::is_same_v<M, BmsState>)
+            return encode(msg);
+          else
+            return CanFrame{};
+        },
+        *m);
+    EXPECT_EQ(back, f) << format_id(f) << " " << format_hex(payload(back));
+  }
 }
 
 }  // namespace

@@ -96,7 +96,7 @@ TEST(Gui, ScriptErrorsNameTheLine) {
   EXPECT_EQ((*ok)[3].arg, "a b.png");
 }
 
-std::unique_ptr<app::Runtime> smoke_runtime(const test::TempDir& dir, const app::Clock& clock) {
+std::unique_ptr<app::Runtime> smoke_runtime(const test::TempDir& dir, const Clock& clock) {
   auto world = sim::load_world(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml");
   EXPECT_TRUE(world) << (world ? "" : world.error().message);
   if (!world) return nullptr;
@@ -117,7 +117,7 @@ TEST(Gui, IdleWindowDrawsAFewFramesASecond) {
   if (x.display().empty()) GTEST_SKIP() << x.why();
   ::setenv("DISPLAY", x.display().c_str(), 1);
   test::TempDir dir;
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto rt = smoke_runtime(dir, clock);
   ASSERT_TRUE(rt);
   GuiOptions o;
@@ -139,7 +139,7 @@ TEST(Gui, AnotherClientDrivesThisWindowStillStopsThenTakesControl) {
   if (x.display().empty()) GTEST_SKIP() << x.why();
   ::setenv("DISPLAY", x.display().c_str(), 1);
   test::TempDir dir;
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto rt = smoke_runtime(dir, clock);
   ASSERT_TRUE(rt);
   ASSERT_TRUE(rt->control().take("tab-a", false));
@@ -177,7 +177,7 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   if (x.display().empty()) GTEST_SKIP() << x.why();
   ::setenv("DISPLAY", x.display().c_str(), 1);
   test::TempDir dir;
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto rt = smoke_runtime(dir, clock);
   ASSERT_TRUE(rt);
 

@@ -40,7 +40,7 @@ constexpr TimeUs kSilenceUs = 1'000'000;  // a holder silent this long may be re
 
 struct Served {
   test::TempDir dir;
-  app::SteadyClock runtime_clock;
+  SteadyClock runtime_clock;
   std::unique_ptr<app::Runtime> runtime;
   std::unique_ptr<Server> server;
 };
@@ -434,7 +434,7 @@ TEST(ServerLimits, ANonLoopbackBindNeedsAGivenToken) {
   o.world = std::move(*world);
   o.maps = dir / "maps";
   o.runs = dir / "runs";
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto rt = app::Runtime::make(app::Config{}, std::move(o), clock);
   ASSERT_TRUE(rt);
   ServerOptions so;

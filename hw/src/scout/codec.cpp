@@ -56,6 +56,22 @@ void put16(CanFrame& f, std::size_t at, std::int16_t value) {
   f.data[at + 1] = static_cast<std::uint8_t>(v & 0xFF);
 }
 
+void put32(CanFrame& f, std::size_t at, std::int32_t value) {
+  const auto v = static_cast<std::uint32_t>(value);
+  put16(f, at, static_cast<std::int16_t>(v >> 16));
+  put16(f, at + 2, static_cast<std::int16_t>(v & 0xFFFF));
+}
+
+// A value in `unit` steps, rounded and clamped to what an int16 (or uint16) field holds.
+std::int16_t to_s16(double value, double unit) {
+  if (std::isnan(value)) return 0;
+  return static_cast<std::int16_t>(std::clamp<long>(std::lround(value / unit), -32768, 32767));
+}
+std::int16_t to_u16(double value, double unit) {  // stored in put16's int16 as its bit pattern
+  if (std::isnan(value)) return 0;
+  return static_cast<std::int16_t>(static_cast<std::uint16_t>(std::clamp<long>(std::lround(value / unit), 0, 65535)));
+}
+
 CanFrame command_frame(std::uint32_t id) {
   CanFrame f;
   f.id = id;
@@ -271,6 +287,58 @@ std::vector<std::string> driver_state_names(std::uint8_t state) {
       {driver_state::reset, "reset"},
   }};
   return detail::bit_names(state, kNames);
+}
+
+CanFrame encode(const SystemState& m) noexcept {
+  CanFrame f = command_frame(can_id::system_state);
+  f.data[0] = static_cast<std::uint8_t>(m.vehicle_state);
+  f.data[1] = static_cast<std::uint8_t>(m.control_mode);
+  put16(f, 2, to_u16(m.battery_v, 0.1));
+  put16(f, 4, static_cast<std::int16_t>(m.error_code));
+  f.data[7] = m.count;
+  return f;
+}
+
+CanFrame encode(const MotionState& m) noexcept {
+  CanFrame f = command_frame(can_id::motion_state);
+  put16(f, 0, to_s16(m.linear_mps, 0.001));
+  put16(f, 2, to_s16(m.angular_radps, 0.001));
+  return f;
+}
+
+CanFrame encode(const RcState& m) noexcept {
+  CanFrame f = command_frame(can_id::rc_state);
+  auto bits = [](RcSwitch s, int shift) { return static_cast<std::uint8_t>((static_cast<std::uint8_t>(s) & 0x3) << shift); };
+  f.data[0] = static_cast<std::uint8_t>(bits(m.swa, 0) | bits(m.swb, 2) | bits(m.swc, 4) | bits(m.swd, 6));
+  const std::int8_t sticks[] = {m.right_horizontal, m.right_vertical, m.left_vertical, m.left_horizontal, m.vra};
+  for (std::size_t i = 0; i < 5; ++i) f.data[1 + i] = static_cast<std::uint8_t>(sticks[i]);
+  f.data[7] = m.count;
+  return f;
+}
+
+CanFrame encode(const Odometry& m) noexcept {
+  CanFrame f = command_frame(can_id::odometry);
+  put32(f, 0, m.left_mm);
+  put32(f, 4, m.right_mm);
+  return f;
+}
+
+CanFrame encode(const BmsState& m) noexcept {
+  CanFrame f = command_frame(can_id::bms);
+  f.data[0] = m.soc_pct;
+  f.data[1] = m.soh_pct;
+  put16(f, 2, to_s16(m.voltage_v, 0.1));
+  put16(f, 4, to_s16(m.current_a, 0.1));
+  put16(f, 6, to_s16(m.temperature_c, 0.1));
+  return f;
+}
+
+CanFrame encode(const VersionReply& m) noexcept {
+  CanFrame f;
+  f.id = can_id::version;
+  f.dlc = static_cast<std::uint8_t>(std::min<std::size_t>(m.text.size(), kCanMaxDlc));
+  std::copy_n(m.text.begin(), f.dlc, f.data.begin());
+  return f;
 }
 
 }  // namespace evtr::scout

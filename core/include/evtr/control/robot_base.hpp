@@ -55,6 +55,13 @@ class RobotBase {
 
   /// A name for messages: "simulator", "can0".
   virtual const std::string& name() const noexcept = 0;
+
+  /// Why the base does not follow commands now, when it says so ("RC override", "e-stop on the
+  /// robot"); empty while it does. A repeat pauses on it and resumes only on the operator's word.
+  virtual std::string hold() const { return {}; }
+
+  /// Clears what the base latched (errors after its e-stop) when the operator resets.
+  virtual Result<void> reset() { return {}; }
 };
 
 }  // namespace evtr

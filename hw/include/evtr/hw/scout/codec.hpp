@@ -260,6 +260,21 @@ CanFrame encode(const ErrorClear& command) noexcept;
 /// 0x4A1, DLC 1, data 0x01.
 CanFrame encode(const VersionRequest& command) noexcept;
 
+/// The robot's side, for the simulated firmware (hw/scout/fake_robot.hpp): each message in its
+/// layout, DLC 8 (a version reply: its text, up to 8 bytes). Values are clamped to what their
+/// fields hold and rounded to the field's unit.
+CanFrame encode(const SystemState& message) noexcept;
+/// 0x221, the layout of 0x111 (no limits but the field's).
+CanFrame encode(const MotionState& message) noexcept;
+/// 0x241.
+CanFrame encode(const RcState& message) noexcept;
+/// 0x311.
+CanFrame encode(const Odometry& message) noexcept;
+/// 0x361.
+CanFrame encode(const BmsState& message) noexcept;
+/// 0x4A1 from the robot: the first 8 bytes of `text`.
+CanFrame encode(const VersionReply& message) noexcept;
+
 /// Decodes one frame. Errors: `unsupported` for identifiers that are not protocol V2 (unknown,
 /// extended, or the V1 0x151), `format` for a DLC over 8 or too short for the message's layout.
 Result<Message> decode(const CanFrame& frame);

@@ -1,6 +1,7 @@
 #pragma once
-/// The runtime's clock, injected (DESIGN.md section 4): the steady clock live, a manual clock in
-/// tests and stepped runs, so that no test sleeps through a timeout.
+/// The clock the live runtime and the device drivers run on, injected (DESIGN.md section 4): the
+/// steady clock live, a manual clock in tests and stepped runs, so that no test sleeps through a
+/// timeout.
 
 #include <algorithm>
 #include <atomic>
@@ -11,7 +12,7 @@
 
 #include "evtr/common/time.hpp"
 
-namespace evtr::app {
+namespace evtr {
 
 /// Microseconds since the clock's start. Thread-safe: any thread may read it.
 class Clock {
@@ -65,4 +66,4 @@ class ManualClock final : public Clock {
   mutable std::condition_variable cv_;
 };
 
-}  // namespace evtr::app
+}  // namespace evtr
