@@ -15,7 +15,7 @@
 
 #include "commands.hpp"
 #include "sim_common.hpp"
-#include "evtr/app/clock.hpp"
+#include "evtr/hw/clock.hpp"
 #include "evtr/app/devices.hpp"
 #include "evtr/app/framing.hpp"
 #include "evtr/app/live_repeat.hpp"
@@ -98,7 +98,7 @@ int run_bench_live(const BenchLiveOptions& o, const GlobalOptions& global) {
     p.baseline_mev_s = *base;
     auto dev = app::make_file_devices(spec->dir, {o.realtime, config->open_options()});
     if (!dev) return report(dev.error());
-    app::SteadyClock clock;
+    SteadyClock clock;
     // The run's outputs go to a scratch directory, removed after the pass.
     std::string scratch = (std::filesystem::temp_directory_path() / "evtr-bench-live-XXXXXX").string();
     if (::mkdtemp(scratch.data()) == nullptr) return report({ErrorCode::io, "bench live: cannot make a scratch directory"});

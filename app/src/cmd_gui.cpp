@@ -50,7 +50,7 @@ int run_gui_command(const GuiCli& o, const GlobalOptions& global) {
     gui.script = std::move(*steps);
     gui.script_name = o.script;
   }
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto rt = app::Runtime::make(*config, std::move(*ro), clock);
   if (!rt) return report(rt.error());
   auto ran = ui::run_gui(**rt, gui);
@@ -67,7 +67,7 @@ void register_gui(CLI::App& app, Registry& registry) {
   auto* cmd = app.add_subcommand("gui", "The desktop GUI: teach, browse maps, repeat and watch the matcher (docs/gui.md)");
   cmd->add_option("--sim", o->sim, "The simulator's world in real time (= --source sim:WORLD --base sim)");
   cmd->add_option("--source", o->source, "Camera: sim:WORLD[:ROUTE] or file:DIR (a recording)");
-  cmd->add_option("--base", o->base, "Robot base: sim (with --source sim:) or file (with --source file:)");
+  cmd->add_option("--base", o->base, "Robot base: sim or scout-fake (the Scout driver on a simulated firmware) with --source sim:, file with --source file:");
   cmd->add_option("--maps", o->maps, "The maps folder (teach writes <maps>/<name>)")->capture_default_str();
   cmd->add_option("--runs", o->runs, "The runs folder (each repeat writes <runs>/<map>-<n>)")->capture_default_str();
   cmd->add_option("--screenshot", o->screenshot, "Save a PNG of the window after --frames frames, then exit");

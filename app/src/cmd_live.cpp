@@ -28,7 +28,7 @@ std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) { g_interrupted.store(true); }
 
 struct LiveRepeatCli {
-  std::string map, source, base, method = "event", out;
+  std::string map, source, base, method = "event", out, can_log;
   std::uint64_t seed = 2;
   double speed = 0.0;
   double max_seconds = 0.0;
@@ -42,12 +42,22 @@ struct LiveRepeatCli {
 
 }  // namespace
 
+// A Scout base's driver options from the config, and its --can-log (refused for other bases).
+Result<void> with_scout(app::DeviceSpec& spec, const app::Config& config, const std::string& can_log) {
+  if (!can_log.empty() && spec.base != app::DeviceSpec::Base::scout_fake)
+    return fail(ErrorCode::invalid_argument, "--can-log " + can_log + ": only with a Scout base (--base scout-fake)");
+  spec.scout = config.scout_options();
+  spec.can_log = can_log;
+  return {};
+}
+
 // The devices of `--source` and `--base` for a repeat of `map` (app::repeat_devices).
 Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, const std::string& base, bool realtime,
                                                      const app::SimMap& map, const app::LiveRepeatOptions& opt,
-                                                     const app::Config& config) {
+                                                     const app::Config& config, const std::string& can_log) {
   auto spec = app::parse_devices(source, base);
   if (!spec) return std::unexpected(spec.error());
+  if (auto ok = with_scout(*spec, config, can_log); !ok) return std::unexpected(ok.error());
   return app::repeat_devices(*spec, map, opt, realtime, config.open_options());
 }
 
@@ -72,7 +82,7 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   auto map = app::load_sim_map(o.map);
   if (!map) return report(map.error());
   if (auto ok = app::check_repeat_options(opt.run, *map); !ok) return report(ok.error());
-  auto devices = repeat_devices(o.source, o.base, o.realtime, *map, opt, *config);
+  auto devices = repeat_devices(o.source, o.base, o.realtime, *map, opt, *config, o.can_log);
   if (!devices) return report(devices.error());
   const bool paced = (*devices)->paced();
   std::error_code ec;
@@ -82,7 +92,7 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
     fs::remove_all(o.out, ec);
     if (ec) return report({ErrorCode::io, o.out + ": cannot remove: " + ec.message()});
   }
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto live = app::LiveRepeat::make(*map, *config, opt, o.out, clock, std::move(*devices));
   if (!live) return report(live.error());
   std::signal(SIGINT, on_sigint);
@@ -105,7 +115,7 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
 }
 
 struct LiveTeachCli {
-  std::string source, base, out, drive = "script";
+  std::string source, base, out, drive = "script", can_log;
   std::uint64_t seed = 1;
   double speed = 0.0;
   double max_seconds = 0.0;
@@ -118,6 +128,7 @@ int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
   if (!config) return report(config.error());
   auto spec = app::parse_devices(o.source, o.base);
   if (!spec) return report(spec.error());
+  if (auto ok = with_scout(*spec, *config, o.can_log); !ok) return report(ok.error());
   if (o.drive != "script" && o.drive != "teleop")
     return report({ErrorCode::invalid_argument, "--drive " + o.drive + ": expected script or teleop"});
   app::LiveTeachOptions opt;
@@ -135,7 +146,7 @@ int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
                                   {opt.teleop, o.seed, o.speed, o.realtime, config->open_options()});
   if (!setup) return report(setup.error());
   opt.files = setup->files;
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto teach = app::LiveTeach::make(std::move(setup->devices), std::move(setup->sim), *config, opt, clock, o.out);
   if (!teach) return report(teach.error());
   std::signal(SIGINT, on_sigint);
@@ -159,7 +170,9 @@ void register_live(CLI::App& app, Registry& registry) {
     auto* cmd = app.add_subcommand("teach", "Teach a map with the live runtime (threads, real time), headless");
     cmd->add_option("--source", o->source, "Camera: sim:WORLD[:ROUTE] (the simulator in real time) or file:DIR (a recording)")
         ->required();
-    cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:) or file (with --source file:)");
+    cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:), scout-fake (the Scout driver over CAN to a simulated "
+                   "firmware driving the simulator's robot) or file (with --source file:)");
+    cmd->add_option("--can-log", o->can_log, "With a Scout base: write its CAN traffic here (candump -l, `evtr can decode`)");
     cmd->add_option("--out", o->out, "Map directory to create")->required();
     cmd->add_option("--drive", o->drive, "script (the world's scripted operator) or teleop (teleop commands from a front-end)")
         ->capture_default_str();
@@ -178,7 +191,9 @@ void register_live(CLI::App& app, Registry& registry) {
   cmd->add_option("--map", o->map, "Map directory (from `evtr sim teach`)")->required();
   cmd->add_option("--source", o->source, "Camera: sim:WORLD[:ROUTE] (the simulator in real time) or file:DIR (a recording)")
       ->required();
-  cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:) or file (with --source file:)");
+  cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:), scout-fake (the Scout driver over CAN to a simulated "
+                   "firmware driving the simulator's robot) or file (with --source file:)");
+  cmd->add_option("--can-log", o->can_log, "With a Scout base: write its CAN traffic here (candump -l, `evtr can decode`)");
   cmd->add_flag("--realtime", o->realtime, "With --source file: replay at the recording's pace (default: as fast as it goes)");
   cmd->add_option("--method", o->method, "event, event-time or odom")->capture_default_str();
   cmd->add_option("--out", o->out, "Run directory to create")->required();

@@ -100,7 +100,7 @@ void print_url(const web::Server& server, const web::Token& token) {
 void add_device_options(CLI::App* cmd, RuntimeCli& d) {
   cmd->add_option("--sim", d.sim, "The simulator in real time: WORLD[:ROUTE] (= --source sim:WORLD --base sim)");
   cmd->add_option("--source", d.source, "Camera: sim:WORLD[:ROUTE] or file:DIR (a recording)");
-  cmd->add_option("--base", d.base, "Robot base: sim (the default with --source sim:) or file (with --source file:)");
+  cmd->add_option("--base", d.base, "Robot base: sim (the default with --source sim:) or scout-fake (the Scout driver on a simulated firmware), file with --source file:");
   cmd->add_option("--maps", d.maps, "The maps folder: teach_start writes <maps>/<name>, repeat_start repeats one")
       ->capture_default_str();
   cmd->add_option("--runs", d.runs, "Each repeat writes a new <runs>/<map>-<n>")->capture_default_str();
@@ -121,7 +121,7 @@ int run_serve(const ServeCli& o, const GlobalOptions& global) {
   if (!so) return report(so.error());
   auto options = runtime_options(o.devices, !o.no_plots);
   if (!options) return report(options.error());
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto runtime = app::Runtime::make(*config, std::move(*options), clock);
   if (!runtime) return report(runtime.error());
   auto server = web::Server::make(**runtime, *so);
@@ -197,7 +197,7 @@ int run_demo(const DemoCli& o, const GlobalOptions& global) {
     if (!made) return report(made.error());
     so = std::move(*made);
   }
-  app::SteadyClock clock;
+  SteadyClock clock;
   auto runtime = app::Runtime::make(*config, std::move(*ro), clock);
   if (!runtime) return report(runtime.error());
   app::Runtime& rt = **runtime;

@@ -58,6 +58,51 @@ TEST(LiveCli, TeachThenRepeatInRealTime) {
   EXPECT_FALSE(o["success"].get<bool>());
 }
 
+// The Scout base on the simulated firmware (docs/hardware.md): every motion command and all the
+// odometry pass as CAN frames, and the CAN log is what `evtr can decode` reads.
+TEST(LiveCli, TeachThenRepeatThroughTheScoutDriverAndTheSimulatedFirmware) {
+  TempDir dir;
+  const auto teach = run_cli("teach --source sim:smoke --base scout-fake --out '" + (dir / "map").string() + "' --can-log '" +
+                             (dir / "teach.log").string() + "'");
+  ASSERT_EQ(teach.exit_code, 0) << teach.err;
+  EXPECT_NE(teach.out.find("the route is driven"), std::string::npos) << teach.out;
+  const auto repeat = run_cli("repeat --map '" + (dir / "map").string() + "' --source sim:smoke --base scout-fake --seed 2 --no-plots "
+                              "--can-log '" + (dir / "repeat.log").string() + "' --out '" + (dir / "run").string() + "'");
+  ASSERT_EQ(repeat.exit_code, 0) << repeat.out << repeat.err;
+  const auto r = nlohmann::json::parse(slurp(dir / "run" / "result.json"));
+  EXPECT_TRUE(r["success"].get<bool>());
+  EXPECT_LE(r["xte_mean_m"].get<double>(), 0.05);
+  std::printf("scout-fake teach + repeat: XTE mean %.2f cm\n", 100.0 * r["xte_mean_m"].get<double>());
+
+  const auto decoded = run_cli("can decode --json '" + (dir / "repeat.log").string() + "'");
+  ASSERT_EQ(decoded.exit_code, 0) << decoded.err;
+  std::size_t motion = 0, commands = 0, moving = 0, system = 0, wheels = 0;
+  std::size_t at = 0;
+  for (std::size_t end; (end = decoded.out.find('\n', at)) != std::string::npos; at = end + 1) {
+    const auto j = nlohmann::json::parse(decoded.out.substr(at, end - at));
+    const std::string type = j["type"];
+    if (type == "motion_state") {
+      ++motion;
+      EXPECT_TRUE(j["fields"].contains("angular_radps"));
+      if (j["fields"]["linear_mps"].get<double>() > 0.5) ++moving;
+    } else if (type == "motion_command") {
+      ++commands;
+    } else if (type == "system_state") {
+      ++system;
+      EXPECT_TRUE(j["fields"].contains("battery_v") && j["fields"].contains("control_mode"));
+    } else if (type == "odometry") {
+      ++wheels;
+      EXPECT_TRUE(j["fields"].contains("left_mm") && j["fields"].contains("right_mm"));
+    }
+  }
+  const double seconds = r["duration_s"].get<double>();
+  EXPECT_GT(static_cast<double>(motion), 45.0 * seconds);  // 50 Hz feedback for the whole run
+  EXPECT_GT(static_cast<double>(commands), 45.0 * seconds);
+  EXPECT_GT(moving, motion / 2);
+  EXPECT_GT(static_cast<double>(system), 9.0 * seconds);
+  EXPECT_EQ(wheels, motion);
+}
+
 TEST(LiveCli, TeachFromARecordingIsMapBuild) {
   TempDir dir;
   const fs::path rec = dir / "rec";
@@ -87,6 +132,12 @@ TEST(LiveCli, DeviceErrorsNameTheProblem) {
   const auto base = run_cli("teach --source sim:smoke --base file --out '" + (dir / "m").string() + "'");
   EXPECT_EQ(base.exit_code, 1);
   EXPECT_NE(base.err.find("--base file"), std::string::npos) << base.err;
+  const auto scout = run_cli("teach --source sim:smoke --base scout:can0 --out '" + (dir / "m").string() + "'");
+  EXPECT_EQ(scout.exit_code, 1);
+  EXPECT_NE(scout.err.find("--base scout:can0: the Scout goes with the robot's camera"), std::string::npos) << scout.err;
+  const auto log = run_cli("teach --source sim:smoke --can-log x.log --out '" + (dir / "m").string() + "'");
+  EXPECT_EQ(log.exit_code, 1);
+  EXPECT_NE(log.err.find("--can-log x.log: only with a Scout base"), std::string::npos) << log.err;
   const auto realtime = run_cli("teach --source sim:smoke --realtime --out '" + (dir / "m").string() + "'");
   EXPECT_EQ(realtime.exit_code, 1);
   EXPECT_NE(realtime.err.find("--realtime"), std::string::npos) << realtime.err;

@@ -28,7 +28,7 @@ std::unique_ptr<Runtime> make_runtime(const test::TempDir& dir, const Clock& clo
   EXPECT_TRUE(world) << (world ? "" : world.error().message);
   if (!world) return nullptr;
   RuntimeOptions o;
-  o.devices = {DeviceSpec::Kind::sim, "smoke", "", {}};
+  o.devices = parse_devices("sim:smoke", "").value();
   o.world = std::move(*world);
   o.maps = dir / "maps";
   o.runs = dir / "runs";
@@ -160,7 +160,7 @@ TEST(Runtime, RefusesOptionsItCannotRunWith) {
   test::TempDir dir;
   SteadyClock clock;
   RuntimeOptions o;
-  o.devices = {DeviceSpec::Kind::sim, "smoke", "", {}};
+  o.devices = parse_devices("sim:smoke", "").value();
   o.maps = dir / "maps";
   auto no_world = Runtime::make(Config{}, o, clock);
   ASSERT_FALSE(no_world);

@@ -101,7 +101,7 @@ std::unique_ptr<app::Runtime> smoke_runtime(const test::TempDir& dir, const Cloc
   EXPECT_TRUE(world) << (world ? "" : world.error().message);
   if (!world) return nullptr;
   app::RuntimeOptions ro;
-  ro.devices = {app::DeviceSpec::Kind::sim, "smoke", "", {}};
+  ro.devices = app::parse_devices("sim:smoke", "").value();
   ro.world = std::move(*world);
   ro.maps = dir / "maps";
   ro.runs = dir / "runs";

@@ -51,7 +51,7 @@ std::unique_ptr<Served> serve(std::size_t max_streams = 50) {
   EXPECT_TRUE(world) << (world ? "" : world.error().message);
   if (!world) return nullptr;
   app::RuntimeOptions o;
-  o.devices = {app::DeviceSpec::Kind::sim, "smoke", "", {}};
+  o.devices = app::parse_devices("sim:smoke", "").value();
   o.world = std::move(*world);
   o.maps = s->dir / "maps";
   o.runs = s->dir / "runs";
@@ -430,7 +430,7 @@ TEST(ServerLimits, ANonLoopbackBindNeedsAGivenToken) {
   auto world = sim::load_world(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml");
   ASSERT_TRUE(world);
   app::RuntimeOptions o;
-  o.devices = {app::DeviceSpec::Kind::sim, "smoke", "", {}};
+  o.devices = app::parse_devices("sim:smoke", "").value();
   o.world = std::move(*world);
   o.maps = dir / "maps";
   o.runs = dir / "runs";

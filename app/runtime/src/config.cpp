@@ -12,7 +12,7 @@
 
 namespace evtr::app {
 
-// Sections that are core structs (namespace evtr) are not found by argument-dependent lookup from
+// Sections that are core or hw structs (namespaces evtr, evtr::scout) are not found by argument-dependent lookup from
 // Reader / Writer, so they are declared before them.
 template <class V>
 void visit(VelocityLimits& c, V& v);
@@ -20,6 +20,8 @@ template <class V>
 void visit(PolarConfig& c, V& v);
 template <class V>
 void visit(SmcConfig& c, V& v);
+template <class V>
+void visit(scout::ScoutOptions& c, V& v);
 
 namespace {
 
@@ -39,6 +41,7 @@ std::string enum_name(AlongPathThreshold t) {
   return t == AlongPathThreshold::score ? "score" : t == AlongPathThreshold::raw ? "raw" : t == AlongPathThreshold::relative ? "relative" : "peak";
 }
 std::string enum_name(ControllerKind k) { return k == ControllerKind::smc ? "smc" : "polar"; }
+std::string enum_name(scout::OdometryFeed f) { return f == scout::OdometryFeed::wheels ? "wheels" : "motion_state"; }
 
 template <class E>
 bool enum_parse(const std::string& s, E& out) {
@@ -56,6 +59,9 @@ bool enum_parse(const std::string& s, E& out) {
   } else if constexpr (std::is_same_v<E, ControllerKind>) {
     if (s == "smc") { out = ControllerKind::smc; return true; }
     if (s == "polar") { out = ControllerKind::polar; return true; }
+  } else if constexpr (std::is_same_v<E, scout::OdometryFeed>) {
+    if (s == "motion_state") { out = scout::OdometryFeed::motion_state; return true; }
+    if (s == "wheels") { out = scout::OdometryFeed::wheels; return true; }
   } else {
     for (auto m : {CorrelationMethod::fast, CorrelationMethod::reference, CorrelationMethod::concatenated,
                    CorrelationMethod::naive}) {
@@ -288,6 +294,17 @@ void visit(ControlSection& c, V& v) {
   v.section("smc", c.smc, "sliding mode controller (Nourizadeh et al.; Jackal values)");
 }
 template <class V>
+void visit(scout::ScoutOptions& c, V& v) {
+  v.field("link_timeout_s", c.link_timeout_s, "no 0x221 feedback for this long: the base link is lost (fault), s");
+  v.field("command_timeout_s", c.command_timeout_s, "the TX loop sends zero this long after the last new command, s");
+  v.field("tx_period_s", c.tx_period_s, "the TX loop resends the newest command this often, s");
+  v.field("detect_timeout_s", c.detect_timeout_s, "how long to listen for the robot's protocol when opening, s");
+  v.field("odometry", c.odometry, "motion_state (integrate 0x221) or wheels (0x311 wheel distances over b_eff_m)");
+  v.field("b_eff_m", c.b_eff_m, "effective track of wheel-distance odometry, m (calibrate by spinning in place)");
+  v.field("max_linear_mps", c.limits.linear_mps, "every 0x111 is clamped to this |v|, m/s (V2 firmware clamps nothing)");
+  v.field("max_angular_radps", c.limits.angular_radps, "every 0x111 is clamped to this |w|, rad/s");
+}
+template <class V>
 void visit(Config& c, V& v) {
   v.field("log_level", c.log_level, "trace, debug, info, warn, error or off");
   v.section("events", c.events, "reading recordings");
@@ -297,6 +314,7 @@ void visit(Config& c, V& v) {
   v.section("repeat", c.repeat, "repeat localiser (paper III-C, docs/repeat.md)");
   v.section("baseline", c.baseline, "localiser of the NCC baselines (Dall'Osto et al.)");
   v.section("control", c.control, "controllers");
+  v.section("scout", c.scout, "the Scout Mini base over CAN (--base scout:IFACE, scout-fake; docs/hardware.md)");
 }
 
 MatchConfig Config::match_config() const noexcept {
@@ -376,12 +394,23 @@ OpenOptions Config::open_options() const noexcept {
   return o;
 }
 
+scout::ScoutOptions Config::scout_options() const noexcept {
+  scout::ScoutOptions o = scout;
+  o.base_limits.v_max_mps = scout.limits.linear_mps;
+  o.base_limits.w_max_radps = scout.limits.angular_radps;
+  return o;
+}
+
 Result<void> validate(const Config& c, const std::string& name) {
   auto bad = [&](const char* key, const std::string& why) {
     return fail(ErrorCode::invalid_argument, fmt::format("{}: {}: {}", name, key, why));
   };
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error", "critical", "off"};
   if (!levels.contains(c.log_level)) return bad("log_level", "'" + c.log_level + "' is not a log level");
+  if (auto ok = scout::check(c.scout); !ok) return fail(ErrorCode::invalid_argument, name + ": " + ok.error().message);
+  for (auto [key, v] : {std::pair{"scout.max_linear_mps", c.scout.limits.linear_mps},
+                        std::pair{"scout.max_angular_radps", c.scout.limits.angular_radps}})
+    if (!(v > 0.0 && v <= 2.5)) return bad(key, "must be in (0, 2.5] (the Scout Mini's limits)");
   if (c.events.chunk_bytes < 16 || c.events.chunk_bytes > (std::size_t{1} << 30))
     return bad("events.chunk_bytes", "must be between 16 and 2^30");
   if (c.events.csv_width < 1 || c.events.csv_width > 65535) return bad("events.csv_width", "must be 1..65535");

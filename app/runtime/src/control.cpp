@@ -23,7 +23,7 @@ Result<void> check_client_id(std::string_view id) {
   return {};
 }
 
-ControlArbiter::ControlArbiter(const app::Clock& clock, ControlOptions options) : clock_(clock), options_(options) {}
+ControlArbiter::ControlArbiter(const Clock& clock, ControlOptions options) : clock_(clock), options_(options) {}
 
 bool ControlArbiter::silent_locked(TimeUs now) const { return holder_ && now - holder_->heard_us >= options_.silence_us; }
 

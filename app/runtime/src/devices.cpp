@@ -3,13 +3,17 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <mutex>
+#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
 
 #include "evtr/app/logs.hpp"
+#include "evtr/hw/scout/fake_can.hpp"
+#include "evtr/hw/scout/fake_robot.hpp"
 
 namespace evtr::app {
 
@@ -20,6 +24,11 @@ namespace fs = std::filesystem;
 
 Result<DeviceSpec> parse_devices(const std::string& source, const std::string& base) {
   DeviceSpec d;
+  if (base.rfind("scout:", 0) == 0)
+    return fail(ErrorCode::unsupported, fmt::format("--base {}: the Scout goes with the robot's camera (--source evk4), which this "
+                                                    "build cannot open yet; --base scout-fake drives the simulator's robot "
+                                                    "through the same driver (docs/hardware.md)",
+                                                    base));
   if (source.rfind("sim:", 0) == 0) {
     const std::string spec = source.substr(4);
     const auto colon = spec.find(':');
@@ -27,8 +36,12 @@ Result<DeviceSpec> parse_devices(const std::string& source, const std::string& b
     d.world = spec.substr(0, colon);
     d.route = colon == std::string::npos ? "" : spec.substr(colon + 1);
     if (d.world.empty()) return fail(ErrorCode::invalid_argument, "--source " + source + ": expected sim:WORLD[:ROUTE]");
-    if (!base.empty() && base != "sim")
-      return fail(ErrorCode::invalid_argument, fmt::format("--base {}: with --source sim: the base is the simulator's (sim)", base));
+    if (base == "scout-fake") d.base = DeviceSpec::Base::scout_fake;
+    else if (!base.empty() && base != "sim")
+      return fail(ErrorCode::invalid_argument,
+                  fmt::format("--base {}: with --source sim: the base is the simulator's (sim) or the Scout driver on the "
+                              "simulated firmware (scout-fake)",
+                              base));
     return d;
   }
   if (source.rfind("file:", 0) == 0) {
@@ -73,6 +86,122 @@ std::string SimDevices::camera_status() const { return live_->camera_unplugged()
 std::string SimDevices::base_status() const {
   if (live_->base_link_cut()) return "sim: link cut";
   return live_->truth().collided ? "sim: collided" : "sim: ok";
+}
+
+// ---------------------------------------------------------------------------------------------
+// The simulator with a Scout base
+
+void SimClock::wait_until(TimeUs t_us, const std::atomic<bool>& cancel) const {
+  while (live_.now_us() < t_us && !cancel.load(std::memory_order_relaxed)) std::this_thread::sleep_for(std::chrono::microseconds(500));
+}
+
+struct ScoutFakeDevices::Parts {
+  std::unique_ptr<sim::LiveSim> live;
+  std::unique_ptr<SimClock> clock;
+  std::unique_ptr<scout::FakeScoutRobot> robot;
+  std::unique_ptr<scout::ScoutBase> driver;  // last: destroyed first (its threads use the clock and the link)
+};
+
+ScoutFakeDevices::ScoutFakeDevices(std::unique_ptr<Parts> parts)
+    : parts_(std::move(parts)), live_(parts_->live.get()), driver_(parts_->driver.get()) {}
+
+ScoutFakeDevices::~ScoutFakeDevices() {
+  if (parts_) parts_->driver.reset();  // sends zero while the robot's end is still there
+}
+
+Result<std::unique_ptr<ScoutFakeDevices>> ScoutFakeDevices::make(const sim::World& world, const sim::SimConfig& config, const Pose2& start,
+                                                                 const scout::ScoutOptions& options, const fs::path& can_log) {
+  auto sim = sim::Simulator::make(world, config, start);
+  if (!sim) return std::unexpected(sim.error());
+  auto parts = std::make_unique<Parts>();
+  parts->live = std::make_unique<sim::LiveSim>(std::move(*sim));
+  parts->clock = std::make_unique<SimClock>(*parts->live);
+  auto pair = scout::make_fake_can_pair();
+  if (!pair) return std::unexpected(pair.error());
+  parts->robot = std::make_unique<scout::FakeScoutRobot>(std::move(pair->robot), parts->live->base());
+  // The firmware has been talking since it was powered on: its frames are on the bus.
+  if (auto sent = parts->robot->step(parts->live->now_us()); !sent) return std::unexpected(sent.error());
+  std::unique_ptr<scout::CanLog> log;
+  if (!can_log.empty()) {
+    auto opened = scout::CanLog::open(can_log, "fake0");
+    if (!opened) return std::unexpected(opened.error());
+    log = std::move(*opened);
+  }
+  auto driver = scout::ScoutBase::open(std::move(pair->host), *parts->clock, options, std::move(log));
+  if (!driver) return std::unexpected(driver.error());
+  parts->driver = std::move(*driver);
+  std::unique_ptr<ScoutFakeDevices> d(new ScoutFakeDevices(std::move(parts)));
+  d->sensor_ = config.sensor;
+  return d;
+}
+
+Result<void> ScoutFakeDevices::step_robot(TimeUs t_us) {
+  scout::FakeScoutRobot& robot = *parts_->robot;
+  if (const int v = rc_.exchange(-1); v >= 0) robot.firmware().set_rc_authority(v == 1);
+  if (const int v = estop_.exchange(-1); v >= 0) robot.firmware().set_estop(v == 1);
+  if (const int v = cable_.exchange(-1); v >= 0) robot.mute(v == 1);
+  auto sent = robot.step(t_us);
+  if (!sent) return fail(ErrorCode::io, "scout-fake: the simulated firmware lost its link: " + sent.error().message);
+  {
+    std::lock_guard lock(heard_mutex_);
+    heard_ = robot.firmware().last_command();
+    heard_mode_ = robot.firmware().mode();
+  }
+  // The driver stamps what it reads with the simulator's time: let it read before time moves on.
+  const std::uint64_t want = robot.sent();
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+  while (driver_->handled() < want && driver_->link_ok() && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::microseconds(20));
+  return {};
+}
+
+Result<void> ScoutFakeDevices::step_to(TimeUs t_us, const EventSink& sink) {
+  constexpr TimeUs kStepUs = 5'000;
+  while (live_->now_us() < t_us) {
+    const TimeUs now = live_->now_us(), next = std::min(t_us, now + kStepUs);
+    if (auto ok = step_robot(now); !ok) return ok;  // the commands sent since, in force for this step
+    live_->step_to(next, [&](std::span<const Event> ev, const OdometrySample&, const OdometrySample&) {
+      if (!sink) return;
+      const TimeUs a = ev.empty() ? now : ev.front().t_us, b = ev.empty() ? next : ev.back().t_us;
+      sink(ev, {driver_->odometry_at(a), driver_->odometry_at(b), true});  // the driver's odometry, not the simulator's
+    });
+  }
+  return step_robot(live_->now_us());  // the feedback up to now, read before the control loop ticks
+}
+
+scout::MotionCommand ScoutFakeDevices::firmware_command() const {
+  std::lock_guard lock(heard_mutex_);
+  return heard_;
+}
+
+scout::ControlMode ScoutFakeDevices::firmware_mode() const {
+  std::lock_guard lock(heard_mutex_);
+  return heard_mode_;
+}
+
+std::optional<GroundTruth> ScoutFakeDevices::truth() const {
+  const sim::SimTruth t = live_->truth();
+  return GroundTruth{t.T_world_base, t.collided, t.collision_us};
+}
+
+std::string ScoutFakeDevices::camera_status() const { return live_->camera_unplugged() ? "sim: unplugged" : "sim: ok"; }
+
+std::string ScoutFakeDevices::base_status() const {
+  std::string s = "scout-fake: " + driver_->status().line();
+  if (live_->truth().collided) s += "; collided";
+  return s;
+}
+
+Result<std::unique_ptr<Devices>> make_sim_devices(const DeviceSpec& spec, const sim::World& world, const sim::SimConfig& config,
+                                                  const Pose2& start) {
+  if (spec.base == DeviceSpec::Base::scout_fake) {
+    auto d = ScoutFakeDevices::make(world, config, start, spec.scout, spec.can_log);
+    if (!d) return std::unexpected(d.error());
+    return std::unique_ptr<Devices>(std::move(*d));
+  }
+  auto d = SimDevices::make(world, config, start);
+  if (!d) return std::unexpected(d.error());
+  return std::unique_ptr<Devices>(std::move(*d));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -129,6 +129,7 @@ struct LiveRepeat::Impl {
   std::string safety;         // what the safety rules did to this tick's command
   bool match_stopped = false; // the match rule holds the robot (warned once per stop)
   std::string fault;          // the latched fault's reason (a reset out of it ends the run as a fault)
+  std::string held;           // why the base said it does not follow commands (empty: it does)
   detail::Rate event_rate, frame_rate, correction_rate;
   std::uint64_t seq = 0;
   TimeUs sim0_us = 0;  // the devices' time at the start
@@ -155,9 +156,9 @@ Result<std::unique_ptr<Devices>> repeat_devices(const DeviceSpec& spec, const Si
   if (!spec.route.empty() && spec.route != map.route)
     return fail(ErrorCode::invalid_argument, fmt::format("--source sim:{}:{}: the map {} was taught on route '{}'", spec.world,
                                                          spec.route, map.dir.string(), map.route));
-  auto dev = repeat_sim_devices(map, options);
-  if (!dev) return std::unexpected(dev.error());
-  return std::unique_ptr<Devices>(std::move(*dev));
+  const sim::Route* route = map.world.find_route(map.route);
+  if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + map.route + "' in its world");
+  return make_sim_devices(spec, map.world, repeat_sim_config(options.run), options.run.start.value_or(route->start));
 }
 
 Result<std::unique_ptr<SimDevices>> repeat_sim_devices(const SimMap& m, const LiveRepeatOptions& o) {
@@ -380,6 +381,14 @@ void LiveRepeat::Impl::handle(const RuntimeCommand& c, TimeUs t_us, const Pose2&
                          : std::holds_alternative<AbortCommand>(c)  ? MissionEvent::abort
                          : std::holds_alternative<EStopCommand>(c)  ? MissionEvent::estop
                                                                     : MissionEvent::reset;
+  if (e == MissionEvent::resume) {
+    if (const std::string why = dev->base().hold(); !why.empty()) {
+      warn(t_us, fmt::format("resume refused: {} (the robot does not take commands)", why));
+      return;
+    }
+  }
+  if (e == MissionEvent::reset)  // the base's latched errors too (the Scout's after its e-stop)
+    if (auto ok = dev->base().reset(); !ok) warn(t_us, "reset: " + ok.error().message);
   if (auto ok = pipe.operate(e, pose, t_us); !ok) warn(t_us, ok.error().message);
   if (e == MissionEvent::estop || e == MissionEvent::abort) teleop_at_us = -1;
 }
@@ -471,6 +480,15 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
         (void)m.pipe.operate(MissionEvent::fault, odom->T_odom_base, t, fault);
         m.warn(t, "fault: " + fault);
         m.fault = m.pipe.reason();
+      }
+      // The base does not follow commands (the RC transmitter took over, its own e-stop): the
+      // repeat pauses, saying why, and resumes only on the operator's word.
+      if (std::string held = m.dev->base().hold(); held != m.held) {
+        if (!held.empty() && command_allowed(PauseCommand{}, m.pipe.state())) {
+          (void)m.pipe.operate(MissionEvent::pause, odom->T_odom_base, t, held);
+          m.warn(t, "paused: " + held);
+        }
+        m.held = std::move(held);
       }
       while (auto c = m.commands.pop(std::chrono::microseconds(0))) m.handle(*c, t, odom->T_odom_base);
       ended = m.observer.step({t, *odom, truth->T_world_base, truth->collided, truth->collision_us, m.sent}, m.pipe, m.recorder, m.res);

@@ -91,7 +91,7 @@ Result<TeachDevices> teach_devices(const DeviceSpec& spec, const sim::World* wor
     sc.events = true;
     sc.gray = false;  // the live teach stores event frames (and time/); `evtr sim teach` also stores the conventional camera's
     out.sim = SimTeachContext{*world, with_speed(*route, o.speed_mps), sc};
-    auto dev = SimDevices::make(out.sim->world, sc, out.sim->route.start);
+    auto dev = make_sim_devices(spec, out.sim->world, sc, out.sim->route.start);
     if (!dev) return std::unexpected(dev.error());
     out.devices = std::move(*dev);
     return out;

@@ -13,7 +13,7 @@
 #include <functional>
 #include <mutex>
 
-#include "evtr/app/clock.hpp"
+#include "evtr/hw/clock.hpp"
 #include "evtr/app/devices.hpp"
 
 namespace evtr::app::detail {

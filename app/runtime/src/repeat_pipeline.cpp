@@ -180,7 +180,7 @@ Result<void> RepeatPipeline::operate(MissionEvent event, const Pose2& T_odom_bas
   smc_.reset();
   if (event == MissionEvent::estop) reason_ = "e-stop: latched until reset";
   else if (event == MissionEvent::fault) reason_ = "fault: " + why + " (latched until reset)";
-  else if (event == MissionEvent::pause) reason_ = "paused by the operator";
+  else if (event == MissionEvent::pause) reason_ = why.empty() ? "paused by the operator" : "paused: " + why;
   else if (event == MissionEvent::abort) reason_ = "aborted by the operator";
   else if (resuming || event == MissionEvent::reset) reason_.clear();
   return {};

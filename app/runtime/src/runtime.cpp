@@ -235,7 +235,9 @@ void Runtime::Impl::run_teach(const TeachStartCommand& c) {
     map = c.map;
     run.clear();
   }
-  auto dev = teach_devices(options.devices, options.world ? &*options.world : nullptr,
+  DeviceSpec spec = options.devices;
+  spec.scout = cfg.scout_options();  // a Scout base's driver takes the settings in force
+  auto dev = teach_devices(spec, options.world ? &*options.world : nullptr,
                            {c.teleop, 1, 0.0, paced_file(), cfg.open_options()});
   if (!dev) return ended(MissionState::idle, fmt::format("teach of {} did not start: {}", c.map, dev.error().message), "error");
   LiveTeachOptions o = options.teach;
@@ -289,7 +291,9 @@ void Runtime::Impl::run_repeat(const RepeatStartCommand& c) {
     if (user) user(s);
   };
   if (auto ok = check_repeat_options(o.run, *sim_map); !ok) return refuse(ok.error());
-  auto dev = repeat_devices(options.devices, *sim_map, o, paced_file(), cfg.open_options());
+  DeviceSpec spec = options.devices;
+  spec.scout = cfg.scout_options();
+  auto dev = repeat_devices(spec, *sim_map, o, paced_file(), cfg.open_options());
   if (!dev) return refuse(dev.error());
   auto live = LiveRepeat::make(*sim_map, cfg, o, dir, clock, std::move(*dev));
   if (!live) return refuse(live.error());

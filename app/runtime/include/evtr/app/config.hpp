@@ -13,6 +13,7 @@
 #include "evtr/control/velocity_limits.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/frame.hpp"
+#include "evtr/hw/scout/driver.hpp"
 #include "evtr/map/map_store.hpp"
 #include "evtr/map/teach_recorder.hpp"
 #include "evtr/match/matcher.hpp"
@@ -113,6 +114,7 @@ struct Config {
   RepeatSection repeat;            ///< repeat localiser
   BaselineSection baseline;        ///< localiser of the NCC baselines
   ControlSection control;          ///< controllers
+  scout::ScoutOptions scout;       ///< the Scout Mini driver (its base_limits: see scout_options())
 
   /// The core matcher parameters these settings imply.
   MatchConfig match_config() const noexcept;
@@ -129,6 +131,8 @@ struct Config {
   MapParameters map_parameters(Geometry sensor, Geometry frame) const noexcept;
   /// The core file-open options these settings imply.
   OpenOptions open_options() const noexcept;
+  /// The Scout driver's options: the scout section, and the controllers' limits as the base's.
+  scout::ScoutOptions scout_options() const noexcept;
 };
 
 /// Parses YAML text; `name` is used in messages ("cfg.yaml: frames.binning: must be >= 1").

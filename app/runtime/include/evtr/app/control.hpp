@@ -15,7 +15,7 @@
 #include <utility>
 #include <vector>
 
-#include "evtr/app/clock.hpp"
+#include "evtr/hw/clock.hpp"
 #include "evtr/app/runtime_commands.hpp"
 #include "evtr/common/result.hpp"
 

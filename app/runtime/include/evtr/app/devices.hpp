@@ -4,15 +4,19 @@
 /// camera and `--base` the base:
 ///   --source sim:WORLD[:ROUTE]  the simulator in real time; --base sim (its default) is the same
 ///                               simulated robot, with ground truth
+///   --base scout-fake           with sim: the Scout driver over a fake CAN link to a simulated
+///                               firmware that drives the simulated robot
 ///   --source file:DIR           a recording (events.raw, odometry.csv, groundtruth.csv when
 ///                               present: what `evtr sim record` writes), paced by the clock
 ///                               (--realtime) or as fast as it goes; --base file (its default)
 ///                               is the recording's odometry, and commands are recorded, not driven
 
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <span>
 #include <string>
@@ -23,6 +27,8 @@
 #include "evtr/control/robot_base.hpp"
 #include "evtr/events/event.hpp"
 #include "evtr/events/file_reader.hpp"
+#include "evtr/hw/clock.hpp"
+#include "evtr/hw/scout/driver.hpp"
 #include "evtr/hw/sim/live_sim.hpp"
 #include "evtr/hw/sim/simulator.hpp"
 #include "evtr/hw/sim/world.hpp"
@@ -72,14 +78,21 @@ class Devices {
 /// A parsed `--source` / `--base` pair.
 struct DeviceSpec {
   enum class Kind { sim, file };
+  /// The base: the source's own (sim, file), or the Scout driver over a fake CAN link to the
+  /// simulated firmware, which drives the simulator's robot (`--base scout-fake`).
+  enum class Base { own, scout_fake };
   Kind kind = Kind::sim;
   std::string world;            ///< sim: the world's name
   std::string route;            ///< sim: the route (empty: the map's)
   std::filesystem::path dir;    ///< file: the recording
+  Base base = Base::own;        ///< the base
+  scout::ScoutOptions scout;    ///< a Scout base's driver options (the config's scout_options())
+  std::filesystem::path can_log;  ///< a Scout base logs its CAN traffic here, candump -l (empty: nowhere)
 };
 
 /// Parses `--source` and `--base` (empty: the source's own base). Errors name the flag: an
-/// unknown scheme, a base that cannot go with the source, a device not available yet (evk4, scout).
+/// unknown scheme, a base that cannot go with the source, a device not available yet (evk4,
+/// scout:IFACE, which needs the robot's camera).
 Result<DeviceSpec> parse_devices(const std::string& source, const std::string& base);
 
 /// The simulator as devices: one simulated robot, its camera half stepped by the source thread
@@ -107,6 +120,75 @@ class SimDevices final : public Devices {
   std::unique_ptr<sim::LiveSim> live_;
   Geometry sensor_;
 };
+
+/// The simulator's time as a clock, for drivers that run beside it (the Scout driver's TX loop
+/// and link timeout follow the simulated robot, however fast the simulator runs).
+class SimClock final : public Clock {
+ public:
+  explicit SimClock(const sim::LiveSim& live) : live_(live) {}
+  TimeUs now_us() const noexcept override { return live_.now_us(); }
+  /// Polls every 0.5 ms of real time.
+  void wait_until(TimeUs t_us, const std::atomic<bool>& cancel) const override;
+
+ private:
+  const sim::LiveSim& live_;
+};
+
+/// The simulator's camera with a Scout base (`--base scout-fake`): the driver (ScoutBase) over a
+/// fake CAN link to the simulated firmware (FakeScoutRobot), which drives the simulator's robot.
+/// Every command and every odometry reading passes as CAN frames: the firmware reads the host's
+/// frames and sends its feedback as the source thread steps the simulator, and camera frames get
+/// the driver's odometry. Thread contract: as Devices; the firmware's buttons from any thread.
+class ScoutFakeDevices final : public Devices {
+ public:
+  /// The world with `config`, the robot at `start`, the driver with `options`; `can_log`
+  /// (empty: none) gets every frame both ways. Errors: the driver did not open.
+  static Result<std::unique_ptr<ScoutFakeDevices>> make(const sim::World& world, const sim::SimConfig& config, const Pose2& start,
+                                                        const scout::ScoutOptions& options, const std::filesystem::path& can_log);
+  ~ScoutFakeDevices() override;
+
+  Result<void> step_to(TimeUs t_us, const EventSink& sink) override;
+  TimeUs now_us() const noexcept override { return live_->now_us(); }
+  bool ended() const noexcept override { return false; }
+  bool paced() const noexcept override { return true; }
+  bool driven() const noexcept override { return true; }
+  RobotBase& base() noexcept override { return *driver_; }
+  std::optional<GroundTruth> truth() const override;
+  Geometry sensor() const noexcept override { return sensor_; }
+  std::string camera_status() const override;
+  std::string base_status() const override;
+
+  /// The simulated robot's RC transmitter takes (true) or gives back authority; applied at the
+  /// next step. Any thread.
+  void set_rc_authority(bool rc) noexcept { rc_.store(rc ? 1 : 0); }
+  /// Its e-stop button pressed (true) or released. Any thread.
+  void set_estop(bool pressed) noexcept { estop_.store(pressed ? 1 : 0); }
+  /// Its CAN cable pulled (true: no feedback, commands unheard) or back. Any thread.
+  void pull_cable(bool pulled) noexcept { cable_.store(pulled ? 1 : 0); }
+  /// The driver (its status, odometry_at).
+  const scout::ScoutBase& driver() const noexcept { return *driver_; }
+  /// The newest 0x111 the firmware heard, and its control mode, as of the last step. Any thread.
+  scout::MotionCommand firmware_command() const;
+  scout::ControlMode firmware_mode() const;
+
+ private:
+  struct Parts;
+  explicit ScoutFakeDevices(std::unique_ptr<Parts> parts);
+  Result<void> step_robot(TimeUs t_us);
+
+  std::unique_ptr<Parts> parts_;  // the simulator, its clock and the firmware: destroyed after the driver
+  sim::LiveSim* live_ = nullptr;
+  Geometry sensor_;
+  scout::ScoutBase* driver_ = nullptr;
+  std::atomic<int> rc_{-1}, estop_{-1}, cable_{-1};  // presses not applied yet (-1: none)
+  mutable std::mutex heard_mutex_;  // guards the two below, written by step_robot()
+  scout::MotionCommand heard_{};
+  scout::ControlMode heard_mode_ = scout::ControlMode::standby;
+};
+
+/// The simulator's devices for `spec` (its base: the simulator's own, or scout-fake).
+Result<std::unique_ptr<Devices>> make_sim_devices(const DeviceSpec& spec, const sim::World& world, const sim::SimConfig& config,
+                                                  const Pose2& start);
 
 /// What a recording is replayed with.
 struct FileDeviceOptions {

@@ -13,7 +13,7 @@
 #include <optional>
 #include <thread>
 
-#include "evtr/app/clock.hpp"
+#include "evtr/hw/clock.hpp"
 #include "evtr/app/config.hpp"
 #include "evtr/app/devices.hpp"
 #include "evtr/app/runtime_commands.hpp"

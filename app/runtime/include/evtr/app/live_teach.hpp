@@ -13,7 +13,7 @@
 #include <optional>
 #include <string>
 
-#include "evtr/app/clock.hpp"
+#include "evtr/hw/clock.hpp"
 #include "evtr/app/config.hpp"
 #include "evtr/app/devices.hpp"
 #include "evtr/app/queues.hpp"

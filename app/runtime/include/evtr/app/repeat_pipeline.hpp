@@ -75,8 +75,9 @@ class RepeatPipeline {
   Result<void> resume(const Pose2& T_odom_base, TimeUs t_us);
 
   /// An operator's command (pause, resume from paused, or from lost: relocalises, abort, estop,
-  /// reset) or the runtime's fault, with `why` for the reason. An event not allowed in the
-  /// current state is an ErrorCode::state error naming both.
+  /// reset), the runtime's fault, or a pause the base asked for (RC override), with `why` for
+  /// the reason. An event not allowed in the current state is an ErrorCode::state error naming
+  /// both.
   Result<void> operate(MissionEvent event, const Pose2& T_odom_base, TimeUs t_us, const std::string& why = {});
 
   /// set_param: takes the repeat and control settings of `config` (gains, thresholds, limits)

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "evtr/app/clock.hpp"
+#include "evtr/hw/clock.hpp"
 #include "evtr/app/control.hpp"
 #include "evtr/app/config.hpp"
 #include "evtr/app/devices.hpp"
