@@ -92,3 +92,13 @@ control:
     phi2: 2.5  # boundary layer of sat(s2 / phi2)
     turn_radius_m: 0.1  # within this of a stop goal turn on the spot (our addition), m
     k_turn: 7  # w = k_turn * heading error when turning on the spot
+# the Scout Mini base over CAN (--base scout:IFACE, scout-fake; docs/hardware.md)
+scout:
+  link_timeout_s: 0.2  # no 0x221 feedback for this long: the base link is lost (fault), s
+  command_timeout_s: 0.25  # the TX loop sends zero this long after the last new command, s
+  tx_period_s: 0.02  # the TX loop resends the newest command this often, s
+  detect_timeout_s: 3  # how long to listen for the robot's protocol when opening, s
+  odometry: motion_state  # motion_state (integrate 0x221) or wheels (0x311 wheel distances over b_eff_m)
+  b_eff_m: 0.6  # effective track of wheel-distance odometry, m (calibrate by spinning in place)
+  max_linear_mps: 2.5  # every 0x111 is clamped to this |v|, m/s (V2 firmware clamps nothing)
+  max_angular_radps: 2.5  # every 0x111 is clamped to this |w|, rad/s

@@ -31,7 +31,7 @@ enum class OdometryFeed {
   wheels,        ///< 0x311's cumulative wheel distances over `b_eff_m`
 };
 
-/// The driver's settings (config `scout:`, docs/configuration.md).
+/// The driver's settings (config section `scout`, docs/parameters.md).
 struct ScoutOptions {
   double link_timeout_s = 0.2;      ///< no 0x221 for this long: the link is lost (the reference: 100-200 ms)
   double command_timeout_s = 0.25;  ///< the TX loop sends zero this long after the last new command
