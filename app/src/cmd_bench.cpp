@@ -339,6 +339,7 @@ void register_bench(CLI::App& app, Registry& registry) {
 
   register_bench_sim(*bench, registry);
   register_bench_live(*bench, registry);
+  register_bench_record(*bench, registry);
 }
 
 }  // namespace evtr::cli

@@ -15,6 +15,7 @@
 #include "sim_common.hpp"
 #include "evtr/app/live_repeat.hpp"
 #include "evtr/app/live_teach.hpp"
+#include "evtr/app/recording.hpp"
 #include "evtr/app/run_plots.hpp"
 
 namespace evtr::cli {
@@ -28,7 +29,7 @@ std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) { g_interrupted.store(true); }
 
 struct LiveRepeatCli {
-  std::string map, source, base, method = "event", out, can_log;
+  std::string map, source, base, method = "event", out, can_log, record;
   std::uint64_t seed = 2;
   double speed = 0.0;
   double max_seconds = 0.0;
@@ -40,8 +41,6 @@ struct LiveRepeatCli {
   bool realtime = false;
 };
 
-}  // namespace
-
 // A Scout base's driver options from the config, and its --can-log (refused for other bases).
 Result<void> with_scout(app::DeviceSpec& spec, const app::Config& config, const std::string& can_log) {
   if (!can_log.empty() && spec.base != app::DeviceSpec::Base::scout_fake)
@@ -50,6 +49,28 @@ Result<void> with_scout(app::DeviceSpec& spec, const app::Config& config, const 
   spec.can_log = can_log;
   return {};
 }
+
+// --record DIR: the devices, recording what they deliver into DIR (not the run's own directory).
+Result<std::unique_ptr<app::RecordingDevices>> record_devices(std::unique_ptr<app::Devices> devices, const std::string& dir,
+                                                              const std::string& out, bool force) {
+  std::error_code ec;
+  if (fs::weakly_canonical(dir, ec) == fs::weakly_canonical(out, ec))
+    return fail(ErrorCode::invalid_argument, "--record " + dir + ": give a directory of its own, not --out's");
+  return app::RecordingDevices::make(std::move(devices), dir, force);
+}
+
+// Closes a recording and says what it holds.
+Result<void> finish_recording(app::RecordingDevices& recording) {
+  auto s = recording.finish();
+  if (!s) return std::unexpected(s.error());
+  fmt::print("{}: recorded {:.1f} M events, {} odometry and {} ground-truth rows (none dropped; the source waited {:.3f} s "
+             "for the writer); replay it with --source file:{}\n",
+             recording.dir().string(), static_cast<double>(s->events) / 1e6, s->odometry, s->truth, s->source_blocked_s,
+             recording.dir().string());
+  return {};
+}
+
+}  // namespace
 
 // The devices of `--source` and `--base` for a repeat of `map` (app::repeat_devices).
 Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, const std::string& base, bool realtime,
@@ -92,6 +113,13 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
     fs::remove_all(o.out, ec);
     if (ec) return report({ErrorCode::io, o.out + ": cannot remove: " + ec.message()});
   }
+  app::RecordingDevices* recording = nullptr;
+  if (!o.record.empty()) {
+    auto rec = record_devices(std::move(*devices), o.record, o.out, o.force);
+    if (!rec) return report(rec.error());
+    recording = rec->get();
+    *devices = std::move(*rec);
+  }
   SteadyClock clock;
   auto live = app::LiveRepeat::make(*map, *config, opt, o.out, clock, std::move(*devices));
   if (!live) return report(live.error());
@@ -100,6 +128,8 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   auto run = (*live)->run([&](double f) { progress.update(static_cast<std::uint64_t>(f * 1000.0)); });
   progress.done();
   std::signal(SIGINT, SIG_DFL);
+  if (recording != nullptr)
+    if (auto ok = finish_recording(*recording); !ok) return report(ok.error());
   if (!run) return report(run.error());
   if (!o.no_plots)
     if (auto ok = app::write_run_plots(*run, o.out); !ok) return report(ok.error());
@@ -115,7 +145,7 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
 }
 
 struct LiveTeachCli {
-  std::string source, base, out, drive = "script", can_log;
+  std::string source, base, out, drive = "script", can_log, record;
   std::uint64_t seed = 1;
   double speed = 0.0;
   double max_seconds = 0.0;
@@ -146,6 +176,13 @@ int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
                                   {opt.teleop, o.seed, o.speed, o.realtime, config->open_options()});
   if (!setup) return report(setup.error());
   opt.files = setup->files;
+  app::RecordingDevices* recording = nullptr;
+  if (!o.record.empty()) {
+    auto rec = record_devices(std::move(setup->devices), o.record, o.out, o.force);
+    if (!rec) return report(rec.error());
+    recording = rec->get();
+    setup->devices = std::move(*rec);
+  }
   SteadyClock clock;
   auto teach = app::LiveTeach::make(std::move(setup->devices), std::move(setup->sim), *config, opt, clock, o.out);
   if (!teach) return report(teach.error());
@@ -154,6 +191,8 @@ int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
   auto run = (*teach)->run([&](double f) { progress.update(static_cast<std::uint64_t>(f * 1000.0)); });
   progress.done();
   std::signal(SIGINT, SIG_DFL);
+  if (recording != nullptr)
+    if (auto ok = finish_recording(*recording); !ok) return report(ok.error());
   if (!run) return report(run.error());
   fmt::print("{}: {} nodes ({} turning) over {:.1f} m, {}; {:.1f} s in {:.1f} s wall, {:.1f} M events, {} frames; node queue: "
              "{} pushed, none dropped (must-keep), the source waited {:.3f} s for the writer\n",
@@ -173,6 +212,8 @@ void register_live(CLI::App& app, Registry& registry) {
     cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:), scout-fake (the Scout driver over CAN to a simulated "
                    "firmware driving the simulator's robot) or file (with --source file:)");
     cmd->add_option("--can-log", o->can_log, "With a Scout base: write its CAN traffic here (candump -l, `evtr can decode`)");
+    cmd->add_option("--record", o->record, "Record the devices' events, odometry and ground truth into this directory (a "
+                                           "dataset for --source file:DIR, evtr eval and map build)");
     cmd->add_option("--out", o->out, "Map directory to create")->required();
     cmd->add_option("--drive", o->drive, "script (the world's scripted operator) or teleop (teleop commands from a front-end)")
         ->capture_default_str();
@@ -194,6 +235,8 @@ void register_live(CLI::App& app, Registry& registry) {
   cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:), scout-fake (the Scout driver over CAN to a simulated "
                    "firmware driving the simulator's robot) or file (with --source file:)");
   cmd->add_option("--can-log", o->can_log, "With a Scout base: write its CAN traffic here (candump -l, `evtr can decode`)");
+  cmd->add_option("--record", o->record, "Record the devices' events, odometry and ground truth into this directory (a "
+                                         "dataset for --source file:DIR, evtr eval and map build)");
   cmd->add_flag("--realtime", o->realtime, "With --source file: replay at the recording's pace (default: as fast as it goes)");
   cmd->add_option("--method", o->method, "event, event-time or odom")->capture_default_str();
   cmd->add_option("--out", o->out, "Run directory to create")->required();

@@ -53,5 +53,6 @@ void register_gui(CLI::App& app, Registry& registry);      ///< evtr gui (the de
 /// evtr bench sim: call with the `bench` subcommand (app/src/cmd_sim.cpp).
 void register_bench_sim(CLI::App& bench, Registry& registry);
 void register_bench_live(CLI::App& bench, Registry& registry);  ///< evtr bench live (app/src/cmd_bench_live.cpp)
+void register_bench_record(CLI::App& bench, Registry& registry);  ///< evtr bench record (app/src/cmd_bench_record.cpp)
 
 }  // namespace evtr::cli

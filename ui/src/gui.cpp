@@ -2,6 +2,9 @@
 // half of GuiApp: commands, the worker's jobs, teleop, settings.
 #include "evtr/ui/gui.hpp"
 
+#include <dlfcn.h>
+#include <link.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -345,6 +348,25 @@ Result<void> write_png_rgba(const fs::path& path, int width, int height, const s
 
 namespace {
 
+#if defined(__SANITIZE_ADDRESS__)
+// AddressSanitizer builds only: the OpenGL driver that libGL loaded for this context (Mesa's
+// swrast_dri.so under Xvfb) is unloaded when the display closes, before LeakSanitizer looks, so
+// the few bytes it never frees show as "<unknown module>" and no suppression can name them. Kept
+// loaded, they carry the driver's name, which tests/lsan.supp suppresses as third-party.
+void pin_gl_drivers() {
+  dl_iterate_phdr(
+      [](dl_phdr_info* info, std::size_t, void*) {
+        if (info->dlpi_name != nullptr && std::strstr(info->dlpi_name, "/dri/") != nullptr)
+          (void)dlopen(info->dlpi_name, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+        return 0;
+      },
+      nullptr);
+}
+#else
+void pin_gl_drivers() {}
+#endif
+
+
 // Reads the back buffer (top row first).
 std::vector<std::uint8_t> read_pixels(int w, int h) {
   std::vector<std::uint8_t> px(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 4);
@@ -549,6 +571,7 @@ Result<void> run_gui(app::Runtime& runtime, const GuiOptions& options) {
   GLFWwindow* window = session.window;
   glfwMakeContextCurrent(window);
   glfwSwapInterval(0);  // our own cap paces the frames (Xvfb has no vsync)
+  pin_gl_drivers();
 
   IMGUI_CHECKVERSION();
   ImGui::CreateContext();
