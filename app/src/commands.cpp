@@ -43,6 +43,7 @@ void register_all(CLI::App& app, Registry& registry) {
   register_eval(app, registry);
   register_live(app, registry);
   register_can(app, registry);
+  register_hw(app, registry);
   register_serve(app, registry);
   register_gui(app, registry);
 }

@@ -48,6 +48,7 @@ void register_map(CLI::App& app, Registry& registry);      ///< evtr map info / 
 void register_eval(CLI::App& app, Registry& registry);     ///< evtr eval (open-loop replay of a recorded repeat)
 void register_live(CLI::App& app, Registry& registry);     ///< evtr repeat (the live runtime, headless)
 void register_can(CLI::App& app, Registry& registry);      ///< evtr can decode (candump logs of the Scout Mini)
+void register_hw(CLI::App& app, Registry& registry);       ///< evtr hw check (app/src/cmd_hw.cpp)
 void register_serve(CLI::App& app, Registry& registry);    ///< evtr serve (the runtime with the operator server, app/src/cmd_serve.cpp)
 void register_gui(CLI::App& app, Registry& registry);      ///< evtr gui (the desktop GUI, when built)
 /// evtr bench sim: call with the `bench` subcommand (app/src/cmd_sim.cpp).

@@ -201,6 +201,21 @@ std::vector<CanFrame> ScoutLink::tick(TimeUs t_us) {
   return out;
 }
 
+Result<ScoutStatus> probe_scout(CanTransport& link, const Clock& clock, double listen_s) {
+  ScoutLink state;
+  if (auto sent = link.send(encode(VersionRequest{})); !sent) return std::unexpected(sent.error());
+  const TimeUs until = clock.now_us() + us(listen_s);
+  const auto real_until = std::chrono::steady_clock::now() + std::chrono::microseconds(us(listen_s));
+  // The whole time (the version text comes in pieces of unknown number), unless it is a V1 robot.
+  while (state.status(clock.now_us()).protocol != Protocol::v1 && clock.now_us() < until &&
+         std::chrono::steady_clock::now() < real_until) {
+    auto event = link.receive(20);
+    if (!event) return std::unexpected(event.error());
+    if (*event) state.receive(**event, clock.now_us());
+  }
+  return state.status(clock.now_us());
+}
+
 // ---------------------------------------------------------------------------------------------
 // CanLog
 

@@ -5,8 +5,11 @@
 #include <net/if.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <vector>
 
 #include <fmt/format.h>
@@ -90,6 +93,19 @@ Result<std::unique_ptr<CanTransport>> open_socketcan(const SocketCanOptions& opt
     return fail(ErrorCode::io, fmt::format("{}: bind failed: {}", name, std::strerror(errno)));
   logger("hw.can")->info("{}: SocketCAN open ({} receive filters)", name, options.filters.size());
   return link;
+}
+
+std::vector<std::string> can_interfaces() {
+  constexpr int kArphrdCan = 280;  // linux/if_arp.h
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/sys/class/net", ec)) {
+    std::ifstream type(e.path() / "type");
+    int t = 0;
+    if (type >> t && t == kArphrdCan) out.push_back(e.path().filename().string());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace evtr::scout

@@ -63,6 +63,10 @@ struct SocketCanOptions {
   bool bus_errors = true;          ///< report bus-off, controller, TX timeout, no-ACK and restart errors
 };
 
+/// The CAN network interfaces of this machine (/sys/class/net/*/type is 280, ARPHRD_CAN), sorted;
+/// empty where there are none or no SocketCAN at all.
+std::vector<std::string> can_interfaces();
+
 /// Opens a raw CAN socket on an interface. Errors: invalid_argument for a bad interface name,
 /// unsupported when the kernel has no SocketCAN (PF_CAN), not_found for a missing interface.
 Result<std::unique_ptr<CanTransport>> open_socketcan(const SocketCanOptions& options);

@@ -115,6 +115,11 @@ class ScoutLink {
   TimeUs last_wheels_us_ = -1;
 };
 
+/// Listens to a Scout without taking control (`evtr hw check`): asks for the firmware version and
+/// reads for `listen_s` of `clock` time (bounded by real time too), sending nothing else. The
+/// status says what was heard (protocol unknown: nothing). Errors: the link failed.
+Result<ScoutStatus> probe_scout(CanTransport& link, const Clock& clock, double listen_s);
+
 /// A candump -l log of a link's traffic, both ways: the same text `evtr can decode` reads.
 /// Thread-safe (the reader and the TX thread both write).
 class CanLog {
