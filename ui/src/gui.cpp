@@ -350,9 +350,9 @@ namespace {
 
 #if defined(__SANITIZE_ADDRESS__)
 // AddressSanitizer builds only: the OpenGL driver that libGL loaded for this context (Mesa's
-// swrast_dri.so under Xvfb) is unloaded when the display closes, before LeakSanitizer looks, so
-// the few bytes it never frees show as "<unknown module>" and no suppression can name them. Kept
-// loaded, they carry the driver's name, which tests/lsan.supp suppresses as third-party.
+// swrast_dri.so under Xvfb) is unloaded when the display closes, before LeakSanitizer looks, and
+// two 56-byte objects that only its globals pointed to then show as leaks of "<unknown module>",
+// which no suppression can name. Kept loaded, its globals still point to them: nothing leaks.
 void pin_gl_drivers() {
   dl_iterate_phdr(
       [](dl_phdr_info* info, std::size_t, void*) {
