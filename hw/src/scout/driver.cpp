@@ -301,6 +301,10 @@ ScoutBase::~ScoutBase() {
 
 Result<void> ScoutBase::send(const CanFrame& frame) {
   std::lock_guard lock(send_mutex_);
+  return send_locked(frame);
+}
+
+Result<void> ScoutBase::send_locked(const CanFrame& frame) {
   auto sent = transport_->send(frame);
   if (!sent) return std::unexpected(sent.error());
   if (*sent == SendOutcome::sent && log_) log_->write(frame, epoch0_us_ + clock_.now_us());
@@ -333,6 +337,9 @@ void ScoutBase::tx_loop() {
     clock_.wait_until(next, cancel_);
     if (cancel_.load(std::memory_order_relaxed)) break;
     const TimeUs now = clock_.now_us();
+    // Frames go out in the order they were made: a command() between making this tick's frames
+    // and sending them would otherwise be overtaken by the older command they carry.
+    std::lock_guard order(send_mutex_);
     std::vector<CanFrame> frames;
     {
       std::lock_guard lock(mutex_);
@@ -340,7 +347,7 @@ void ScoutBase::tx_loop() {
       frames = link_.tick(now);
     }
     for (const CanFrame& f : frames)
-      if (!send(f)) return;  // the link is gone; the reader reports it
+      if (!send_locked(f)) return;  // the link is gone; the reader reports it
     last_tick_us_.store(now, std::memory_order_release);
     next += period;
     if (next <= now) next = now + period;  // fell behind (a stalled clock): no burst to catch up
@@ -348,23 +355,25 @@ void ScoutBase::tx_loop() {
 }
 
 Result<void> ScoutBase::command(const VelocityCommand& cmd) {
+  std::lock_guard order(send_mutex_);  // made and sent in order with the TX loop's frames
   CanFrame frame;
   {
     std::lock_guard lock(mutex_);
     if (error_) return fail(ErrorCode::io, fmt::format("{}: {}", name_, error_->message));
     frame = link_.command(cmd, clock_.now_us());
   }
-  return send(frame);  // at once; the TX loop keeps resending it
+  return send_locked(frame);  // at once; the TX loop keeps resending it
 }
 
 Result<void> ScoutBase::stop() {
+  std::lock_guard order(send_mutex_);
   CanFrame frame;
   {
     std::lock_guard lock(mutex_);
     frame = link_.stop();
     if (error_) return fail(ErrorCode::io, fmt::format("{}: {}", name_, error_->message));
   }
-  return send(frame);
+  return send_locked(frame);
 }
 
 Result<OdometrySample> ScoutBase::odometry() {

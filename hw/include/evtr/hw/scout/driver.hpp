@@ -177,6 +177,7 @@ class ScoutBase final : public RobotBase {
   ScoutBase(std::unique_ptr<CanTransport> transport, const Clock& clock, const ScoutOptions& options,
             std::unique_ptr<CanLog> log);
   Result<void> send(const CanFrame& frame);
+  Result<void> send_locked(const CanFrame& frame);  // send_mutex_ held
   void reader_loop();
   void tx_loop();
 
@@ -189,7 +190,7 @@ class ScoutBase final : public RobotBase {
   mutable std::mutex mutex_;    // guards link_ and error_
   ScoutLink link_;
   std::optional<Error> error_;  // the transport failed (the other end is gone): the link is down
-  std::mutex send_mutex_;       // one sender at a time (CanTransport's contract)
+  std::mutex send_mutex_;       // one sender at a time (CanTransport's contract), frames in the order made; taken before mutex_
   std::atomic<std::uint64_t> handled_{0};
   std::atomic<TimeUs> last_tick_us_{-1};
   std::atomic<bool> cancel_{false};
