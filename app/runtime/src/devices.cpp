@@ -76,12 +76,18 @@ Result<void> SimDevices::step_to(TimeUs t_us, const EventSink& sink) {
   return {};
 }
 
-std::optional<GroundTruth> SimDevices::truth() const {
-  const sim::SimTruth t = live_->truth();
+namespace {
+// The simulator's half that SimDevices and ScoutFakeDevices share: its truth and its camera.
+GroundTruth truth_of(const sim::LiveSim& live) {
+  const sim::SimTruth t = live.truth();
   return GroundTruth{t.T_world_base, t.collided, t.collision_us};
 }
+std::string camera_of(const sim::LiveSim& live) { return live.camera_unplugged() ? "sim: unplugged" : "sim: ok"; }
+}  // namespace
 
-std::string SimDevices::camera_status() const { return live_->camera_unplugged() ? "sim: unplugged" : "sim: ok"; }
+std::optional<GroundTruth> SimDevices::truth() const { return truth_of(*live_); }
+
+std::string SimDevices::camera_status() const { return camera_of(*live_); }
 
 std::string SimDevices::base_status() const {
   if (live_->base_link_cut()) return "sim: link cut";
@@ -179,12 +185,9 @@ scout::ControlMode ScoutFakeDevices::firmware_mode() const {
   return heard_mode_;
 }
 
-std::optional<GroundTruth> ScoutFakeDevices::truth() const {
-  const sim::SimTruth t = live_->truth();
-  return GroundTruth{t.T_world_base, t.collided, t.collision_us};
-}
+std::optional<GroundTruth> ScoutFakeDevices::truth() const { return truth_of(*live_); }
 
-std::string ScoutFakeDevices::camera_status() const { return live_->camera_unplugged() ? "sim: unplugged" : "sim: ok"; }
+std::string ScoutFakeDevices::camera_status() const { return camera_of(*live_); }
 
 std::string ScoutFakeDevices::base_status() const {
   std::string s = "scout-fake: " + driver_->status().line();
