@@ -125,6 +125,27 @@ TEST(ScoutDriver, EnablesCanModeFollowsCommandsAndIntegratesOdometry) {
   EXPECT_NE(rig.base->status().line().find("V2, can, normal, 26.6 V"), std::string::npos) << rig.base->status().line();
 }
 
+// Between two 50 Hz readings the pose moves on with the clock: a caller asking every 5 ms (the
+// matcher, the control loop) does not see the base stand still for 20 ms and then jump.
+TEST(ScoutDriver, OdometryBetweenReadingsIsCarriedForwardToNow) {
+  Rig rig;
+  for (int i = 0; i < 50; ++i) {
+    ASSERT_TRUE(rig.base->command({0.8, 0.0}).has_value());
+    rig.step();
+  }
+  const OdometrySample at_reading = rig.base->odometry().value();
+  EXPECT_EQ(at_reading.t_us, rig.t);
+  rig.clock.set(rig.t + 5'000);
+  const OdometrySample later = rig.base->odometry().value();
+  EXPECT_EQ(later.t_us, rig.t + 5'000);
+  const double moved = (later.T_odom_base.t() - at_reading.T_odom_base.t()).norm();
+  EXPECT_NEAR(moved, 0.8 * 0.005, 1e-4);
+  // Not beyond the link timeout: a silent robot is not driven on by extrapolation.
+  rig.clock.set(rig.t + 2'000'000);
+  const double far = (rig.base->odometry().value().T_odom_base.t() - at_reading.T_odom_base.t()).norm();
+  EXPECT_NEAR(far, 0.8 * ScoutOptions{}.link_timeout_s, 1e-3);
+}
+
 TEST(ScoutDriver, WheelDistanceOdometryAgreesWithTheVelocities) {
   ScoutOptions o;
   o.odometry = OdometryFeed::wheels;

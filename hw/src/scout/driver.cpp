@@ -379,7 +379,10 @@ Result<void> ScoutBase::stop() {
 Result<OdometrySample> ScoutBase::odometry() {
   std::lock_guard lock(mutex_);
   if (error_) return fail(ErrorCode::io, fmt::format("{}: {}", name_, error_->message));
-  return link_.odometry();
+  // The pose now, not at the last 50 Hz reading: a caller asking more often than the robot
+  // reports would see the base stand still between readings and jump at each (the localiser
+  // takes the distance between its updates as the speed, and corrected a quarter as much).
+  return link_.odometry_at(clock_.now_us());
 }
 
 OdometrySample ScoutBase::odometry_at(TimeUs t_us) const {

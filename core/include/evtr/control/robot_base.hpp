@@ -41,7 +41,9 @@ class RobotBase {
   /// Sets the command the base should follow until the next call (clamped to the limits).
   virtual Result<void> command(const VelocityCommand& cmd) = 0;
 
-  /// The newest odometry reading.
+  /// The base's pose now: the newest reading, carried forward to now by the velocity it reported
+  /// when the base reads less often than its callers ask (a caller must not see the base stand
+  /// still between readings).
   virtual Result<OdometrySample> odometry() = 0;
 
   /// The limits the base enforces.
