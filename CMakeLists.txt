@@ -15,6 +15,8 @@ option(EVTR_BUILD_APP "Build the evtr command-line application" ON)
 option(EVTR_FUZZ "Build only the libFuzzer targets (needs clang)" OFF)
 option(EVTR_NATIVE "Tune for the build machine (-march=native)" ON)
 option(EVTR_GUI "Build the desktop GUI (ui/: Dear ImGui, GLFW, OpenGL); off by itself when they are missing" ON)
+set(EVTR_WITH_OPENEB AUTO CACHE STRING "The EVK4 through OpenEB: AUTO (when CMake finds MetavisionSDK), ON (required) or OFF")
+set_property(CACHE EVTR_WITH_OPENEB PROPERTY STRINGS AUTO ON OFF)
 option(EVTR_CCACHE "Compile through ccache when it is installed (repeated CI runs on one machine)" ON)
 
 if(EVTR_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)

@@ -12,6 +12,7 @@
 
 #include "commands.hpp"
 #include "evtr/hw/clock.hpp"
+#include "evtr/hw/evk4/camera.hpp"
 #include "evtr/hw/scout/can_transport.hpp"
 #include "evtr/hw/scout/driver.hpp"
 #include "evtr/hw/scout/fake_can.hpp"
@@ -58,13 +59,19 @@ class StandingBase final : public RobotBase {
 
 int run_hw_check(const HwCheckOptions& o) {
   bool all = true;
-#if defined(EVTR_WITH_OPENEB)
-  fmt::print("camera: looking for EVK4 cameras is not written yet (OpenEB adapter)\n");
-  all = false;
-#else
-  fmt::print("camera: built without OpenEB, so no EVK4 can be opened (see docs/hardware.md)\n");
-  all = false;
-#endif
+  if (auto cameras = evk4::list_cameras(); !cameras) {
+    fmt::print("camera: {}\n", cameras.error().message);
+    all = false;
+  } else if (cameras->empty()) {
+    fmt::print("camera: OpenEB {} finds no event camera (plugged in? the udev rules installed? docs/hardware.md)\n",
+               evk4::openeb_version());
+    all = false;
+  } else {
+    for (const evk4::CameraInfo& c : *cameras)
+      fmt::print("camera: {} {}, serial {}, firmware {}, {}x{} (OpenEB {}, {})\n", c.integrator, c.plugin, c.serial,
+                 c.firmware.empty() ? "unknown" : c.firmware, c.geometry.width, c.geometry.height, evk4::openeb_version(),
+                 c.serial.empty() ? "" : "--source evk4:" + c.serial);
+  }
   SteadyClock clock;
   bool scout_found = false;
   if (o.fake) {

@@ -41,11 +41,13 @@ struct LiveRepeatCli {
   bool realtime = false;
 };
 
-// A Scout base's driver options from the config, and its --can-log (refused for other bases).
+// A Scout base's driver options and the camera's settings from the config, and a Scout base's
+// --can-log (refused for other bases).
 Result<void> with_scout(app::DeviceSpec& spec, const app::Config& config, const std::string& can_log) {
-  if (!can_log.empty() && spec.base != app::DeviceSpec::Base::scout_fake)
-    return fail(ErrorCode::invalid_argument, "--can-log " + can_log + ": only with a Scout base (--base scout-fake)");
+  if (!can_log.empty() && spec.base != app::DeviceSpec::Base::scout_fake && spec.base != app::DeviceSpec::Base::scout)
+    return fail(ErrorCode::invalid_argument, "--can-log " + can_log + ": only with a Scout base (--base scout:IFACE, scout-fake)");
   spec.scout = config.scout_options();
+  spec.camera = config.camera;
   spec.can_log = can_log;
   return {};
 }
@@ -172,8 +174,9 @@ int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
     if (!loaded) return report(loaded.error());
     world = std::move(*loaded);
   }
+  SteadyClock clock;  // before the devices: the robot's run on it
   auto setup = app::teach_devices(*spec, world ? &*world : nullptr,
-                                  {opt.teleop, o.seed, o.speed, o.realtime, config->open_options()});
+                                  {opt.teleop, o.seed, o.speed, o.realtime, config->open_options(), &clock});
   if (!setup) return report(setup.error());
   opt.files = setup->files;
   app::RecordingDevices* recording = nullptr;
@@ -183,7 +186,6 @@ int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
     recording = rec->get();
     setup->devices = std::move(*rec);
   }
-  SteadyClock clock;
   auto teach = app::LiveTeach::make(std::move(setup->devices), std::move(setup->sim), *config, opt, clock, o.out);
   if (!teach) return report(teach.error());
   std::signal(SIGINT, on_sigint);
@@ -207,10 +209,13 @@ void register_live(CLI::App& app, Registry& registry) {
   {
     auto o = std::make_shared<LiveTeachCli>();
     auto* cmd = app.add_subcommand("teach", "Teach a map with the live runtime (threads, real time), headless");
-    cmd->add_option("--source", o->source, "Camera: sim:WORLD[:ROUTE] (the simulator in real time) or file:DIR (a recording)")
+    cmd->add_option("--source", o->source,
+                    "Camera: sim:WORLD[:ROUTE] (the simulator in real time), file:DIR (a recording) or evk4[:SERIAL] (the EVK4, "
+                    "with --base scout:IFACE; drive it with the RC transmitter or --drive teleop)")
         ->required();
     cmd->add_option("--base", o->base, "Robot base: sim (the default with --source sim:), scout-fake (the Scout driver over CAN to a simulated "
-                   "firmware driving the simulator's robot) or file (with --source file:)");
+                   "firmware driving the simulator's robot), file (with --source file:) or scout:IFACE (the Scout Mini on "
+                   "SocketCAN, with --source evk4)");
     cmd->add_option("--can-log", o->can_log, "With a Scout base: write its CAN traffic here (candump -l, `evtr can decode`)");
     cmd->add_option("--record", o->record, "Record the devices' events, odometry and ground truth into this directory (a "
                                            "dataset for --source file:DIR, evtr eval and map build)");

@@ -102,3 +102,16 @@ scout:
   b_eff_m: 0.6  # effective track of wheel-distance odometry, m (calibrate by spinning in place)
   max_linear_mps: 2.5  # every 0x111 is clamped to this |v|, m/s (V2 firmware clamps nothing)
   max_angular_radps: 2.5  # every 0x111 is clamped to this |w|, rad/s
+# the EVK4 through OpenEB (--source evk4[:SERIAL]; docs/hardware.md)
+camera:
+  bias_diff_on: 40  # ON contrast threshold, offset from the factory default (IMX636 -150..200; the paper: 40)
+  bias_diff_off: 40  # OFF contrast threshold (-150..200; the paper: 40)
+  bias_fo: -35  # pixel low-pass filter (-150..200; the paper: -35)
+  bias_hpf: 0  # high-pass filter (0..255; the paper: 0)
+  bias_refr: 0  # refractory period (-50..255; the paper: 0)
+  bias_file:   # a Metavision .bias file whose values replace the biases above (empty: none)
+  roi_x: 0  # region of interest: left column, sensor pixels
+  roi_y: 0  # region of interest: top row
+  roi_width: 0  # region of interest: width (0 with roi_height 0: the whole sensor)
+  roi_height: 0  # region of interest: height
+  erc_mev_s: 0  # event rate control: the camera sheds events above this rate, Mev/s (0: off)

@@ -10,7 +10,7 @@ namespace {
 TEST(HwCheck, SaysWhatIsAbsentAndExitsThree) {
   const auto r = run_cli("hw check --listen-s 0.2");
   EXPECT_EQ(r.exit_code, 3) << r.out << r.err;  // no camera can be opened in this build
-  EXPECT_NE(r.out.find("camera: built without OpenEB, so no EVK4 can be opened"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("camera: built without OpenEB (see docs/hardware.md)"), std::string::npos) << r.out;
   // Either no CAN interface at all, or a line for each, named by the interface.
   const auto second = r.out.find('\n') + 1;
   const std::string line = r.out.substr(second, r.out.find('\n', second) - second);

@@ -122,7 +122,13 @@ TEST(LiveCli, DeviceErrorsNameTheProblem) {
   TempDir dir;
   const auto evk4 = run_cli("teach --source evk4 --out '" + (dir / "m").string() + "'");
   EXPECT_EQ(evk4.exit_code, 1);
-  EXPECT_NE(evk4.err.find("not available yet"), std::string::npos) << evk4.err;
+  EXPECT_NE(evk4.err.find("--base scout:IFACE"), std::string::npos) << evk4.err;
+  // CI builds without OpenEB: choosing the camera is that one line.
+  const auto robot = run_cli("teach --source evk4 --base scout:can0 --out '" + (dir / "m").string() + "'");
+  EXPECT_NE(robot.exit_code, 0);
+  EXPECT_TRUE(robot.err.find("built without OpenEB (see docs/hardware.md)") != std::string::npos ||
+              robot.err.find("can0") != std::string::npos)
+      << robot.err;
   const auto missing = run_cli("teach --source file:'" + (dir / "none").string() + "' --out '" + (dir / "m").string() + "'");
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.err.find("no such recording directory"), std::string::npos) << missing.err;

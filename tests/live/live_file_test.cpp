@@ -44,8 +44,19 @@ TEST(Devices, TheGrammarNamesTheProblem) {
   EXPECT_NE(message("file:/x", "sim").find("--base sim"), std::string::npos);
   EXPECT_NE(message("sim:", "").find("expected sim:WORLD"), std::string::npos);
   EXPECT_NE(message("file:", "").find("expected file:DIR"), std::string::npos);
-  EXPECT_NE(message("evk4", "").find("not available yet"), std::string::npos);
-  EXPECT_NE(message("camera0", "").find("expected sim:WORLD[:ROUTE] or file:DIR"), std::string::npos);
+  EXPECT_NE(message("evk4", "").find("--source evk4: the camera goes with the robot's base: --base scout:IFACE"), std::string::npos);
+  EXPECT_NE(message("evk4:0005", "sim").find(", not sim"), std::string::npos);
+  EXPECT_NE(message("evk4", "scout:").find("expected scout:IFACE"), std::string::npos);
+  EXPECT_NE(message("sim:smoke", "scout:can0").find("the Scout goes with the robot's camera"), std::string::npos);
+  if (!evk4::built_with_openeb()) {
+    EXPECT_EQ(message("evk4", "scout:can0"), "built without OpenEB (see docs/hardware.md)");
+  } else {
+    auto robot = parse_devices("evk4:00050423", "scout:can0");
+    ASSERT_TRUE(robot) << robot.error().message;
+    EXPECT_EQ(robot->serial, "00050423");
+    EXPECT_EQ(robot->can_interface, "can0");
+  }
+  EXPECT_NE(message("camera0", "").find("expected sim:WORLD[:ROUTE], file:DIR or evk4[:SERIAL]"), std::string::npos);
 }
 
 TEST(Devices, ARecordingNeedsItsEventsAndOdometry) {

@@ -22,6 +22,8 @@ template <class V>
 void visit(SmcConfig& c, V& v);
 template <class V>
 void visit(scout::ScoutOptions& c, V& v);
+template <class V>
+void visit(evk4::CameraSettings& c, V& v);
 
 namespace {
 
@@ -98,7 +100,9 @@ class Reader {
         const auto s = v.as<std::string>();
         if (!enum_parse(s, value))
           error_ = fmt::format("{}: {}: '{}' is not one of {}", file_, where, s, enum_choices<T>());
-      } else if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::string>) {
+      } else if constexpr (std::is_same_v<T, std::string>) {
+        value = v.IsNull() ? std::string() : v.as<std::string>();  // `key:` with nothing after it is the empty string
+      } else if constexpr (std::is_same_v<T, bool>) {
         value = v.as<T>();
       } else if constexpr (std::is_integral_v<T>) {
         const auto d = v.as<long long>();
@@ -305,6 +309,20 @@ void visit(scout::ScoutOptions& c, V& v) {
   v.field("max_angular_radps", c.limits.angular_radps, "every 0x111 is clamped to this |w|, rad/s");
 }
 template <class V>
+void visit(evk4::CameraSettings& c, V& v) {
+  v.field("bias_diff_on", c.biases.diff_on, "ON contrast threshold, offset from the factory default (IMX636 -150..200; the paper: 40)");
+  v.field("bias_diff_off", c.biases.diff_off, "OFF contrast threshold (-150..200; the paper: 40)");
+  v.field("bias_fo", c.biases.fo, "pixel low-pass filter (-150..200; the paper: -35)");
+  v.field("bias_hpf", c.biases.hpf, "high-pass filter (0..255; the paper: 0)");
+  v.field("bias_refr", c.biases.refr, "refractory period (-50..255; the paper: 0)");
+  v.field("bias_file", c.bias_file, "a Metavision .bias file whose values replace the biases above (empty: none)");
+  v.field("roi_x", c.roi_x, "region of interest: left column, sensor pixels");
+  v.field("roi_y", c.roi_y, "region of interest: top row");
+  v.field("roi_width", c.roi_width, "region of interest: width (0 with roi_height 0: the whole sensor)");
+  v.field("roi_height", c.roi_height, "region of interest: height");
+  v.field("erc_mev_s", c.erc_mev_s, "event rate control: the camera sheds events above this rate, Mev/s (0: off)");
+}
+template <class V>
 void visit(Config& c, V& v) {
   v.field("log_level", c.log_level, "trace, debug, info, warn, error or off");
   v.section("events", c.events, "reading recordings");
@@ -315,6 +333,7 @@ void visit(Config& c, V& v) {
   v.section("baseline", c.baseline, "localiser of the NCC baselines (Dall'Osto et al.)");
   v.section("control", c.control, "controllers");
   v.section("scout", c.scout, "the Scout Mini base over CAN (--base scout:IFACE, scout-fake; docs/hardware.md)");
+  v.section("camera", c.camera, "the EVK4 through OpenEB (--source evk4[:SERIAL]; docs/hardware.md)");
 }
 
 MatchConfig Config::match_config() const noexcept {
@@ -408,6 +427,7 @@ Result<void> validate(const Config& c, const std::string& name) {
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error", "critical", "off"};
   if (!levels.contains(c.log_level)) return bad("log_level", "'" + c.log_level + "' is not a log level");
   if (auto ok = scout::check(c.scout); !ok) return fail(ErrorCode::invalid_argument, name + ": " + ok.error().message);
+  if (auto ok = evk4::check(c.camera); !ok) return fail(ErrorCode::invalid_argument, name + ": " + ok.error().message);
   for (auto [key, v] : {std::pair{"scout.max_linear_mps", c.scout.limits.linear_mps},
                         std::pair{"scout.max_angular_radps", c.scout.limits.angular_radps}})
     if (!(v > 0.0 && v <= 2.5)) return bad(key, "must be in (0, 2.5] (the Scout Mini's limits)");

@@ -10,10 +10,12 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
 
 #include "evtr/app/logs.hpp"
 #include "evtr/hw/scout/fake_can.hpp"
 #include "evtr/hw/scout/fake_robot.hpp"
+#include "run_io.hpp"
 
 namespace evtr::app {
 
@@ -24,11 +26,25 @@ namespace fs = std::filesystem;
 
 Result<DeviceSpec> parse_devices(const std::string& source, const std::string& base) {
   DeviceSpec d;
-  if (base.rfind("scout:", 0) == 0)
-    return fail(ErrorCode::unsupported, fmt::format("--base {}: the Scout goes with the robot's camera (--source evk4), which this "
-                                                    "build cannot open yet; --base scout-fake drives the simulator's robot "
-                                                    "through the same driver (docs/hardware.md)",
-                                                    base));
+  const bool scout = base.rfind("scout:", 0) == 0;
+  if (source == "evk4" || source.rfind("evk4:", 0) == 0) {
+    d.kind = DeviceSpec::Kind::evk4;
+    d.serial = source.size() > 5 ? source.substr(5) : "";
+    if (!scout)
+      return fail(ErrorCode::invalid_argument,
+                  fmt::format("--source {}: the camera goes with the robot's base: --base scout:IFACE (e.g. scout:can0){}", source,
+                              base.empty() ? "" : ", not " + base));
+    d.base = DeviceSpec::Base::scout;
+    d.can_interface = base.substr(6);
+    if (d.can_interface.empty()) return fail(ErrorCode::invalid_argument, "--base " + base + ": expected scout:IFACE (e.g. scout:can0)");
+    if (!evk4::built_with_openeb()) return fail(ErrorCode::unsupported, "built without OpenEB (see docs/hardware.md)");
+    return d;
+  }
+  if (scout)
+    return fail(ErrorCode::invalid_argument, fmt::format("--base {}: the Scout goes with the robot's camera (--source evk4[:SERIAL]); "
+                                                         "--base scout-fake drives the simulator's robot through the same driver "
+                                                         "(docs/hardware.md)",
+                                                         base));
   if (source.rfind("sim:", 0) == 0) {
     const std::string spec = source.substr(4);
     const auto colon = spec.find(':');
@@ -53,11 +69,7 @@ Result<DeviceSpec> parse_devices(const std::string& source, const std::string& b
                   fmt::format("--base {}: with --source file: the base is the recording's odometry (file)", base));
     return d;
   }
-  if (source.rfind("evk4", 0) == 0)
-    return fail(ErrorCode::unsupported, fmt::format("--source {}: not available yet; the live runtime runs on the simulator "
-                                                    "(sim:WORLD) and on recordings (file:DIR) for now (docs/runtime.md)",
-                                                    source));
-  return fail(ErrorCode::invalid_argument, fmt::format("--source {}: expected sim:WORLD[:ROUTE] or file:DIR", source));
+  return fail(ErrorCode::invalid_argument, fmt::format("--source {}: expected sim:WORLD[:ROUTE], file:DIR or evk4[:SERIAL]", source));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -205,6 +217,89 @@ Result<std::unique_ptr<Devices>> make_sim_devices(const DeviceSpec& spec, const 
   auto d = SimDevices::make(world, config, start);
   if (!d) return std::unexpected(d.error());
   return std::unique_ptr<Devices>(std::move(*d));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The robot
+
+RobotDevices::RobotDevices(std::unique_ptr<evk4::LiveCamera> camera, std::unique_ptr<scout::ScoutBase> base, const Clock& clock,
+                           std::string name)
+    : camera_(std::move(camera)), base_(std::move(base)), clock_(clock), name_(std::move(name)) {
+  now_us_.store(clock_.now_us());
+}
+
+RobotDevices::~RobotDevices() {
+  base_.reset();  // sends zero first
+  camera_.reset();
+}
+
+Result<void> RobotDevices::step_to(TimeUs t_us, const EventSink& sink) {
+  events_.clear();
+  camera_->take_until(t_us, events_);
+  constexpr std::size_t kChunk = 1 << 14;  // the odometry around each chunk: a few ms at 20 Mev/s
+  for (std::size_t i = 0; i < events_.size() && sink; i += kChunk) {
+    const std::span<const Event> ev(events_.data() + i, std::min(kChunk, events_.size() - i));
+    sink(ev, {base_->odometry_at(ev.front().t_us), base_->odometry_at(ev.back().t_us), true});
+  }
+  now_us_.store(std::max(now_us_.load(), t_us));
+  return {};
+}
+
+std::string RobotDevices::base_status() const { return "scout " + name_ + ": " + base_->status().line(); }
+
+Result<std::unique_ptr<Devices>> make_robot_devices(const DeviceSpec& spec, const Clock& clock) {
+  if (spec.kind != DeviceSpec::Kind::evk4 || spec.base != DeviceSpec::Base::scout)
+    return fail(ErrorCode::invalid_argument, "the robot's devices are --source evk4[:SERIAL] with --base scout:IFACE");
+  // The base first: a robot that does not answer is found before the camera starts streaming.
+  auto link = scout::open_socketcan({spec.can_interface, scout::scout_receive_filters()});
+  if (!link) return fail(link.error().code, "--base scout:" + spec.can_interface + ": " + link.error().message);
+  std::unique_ptr<scout::CanLog> log;
+  if (!spec.can_log.empty()) {
+    auto opened = scout::CanLog::open(spec.can_log, spec.can_interface);
+    if (!opened) return std::unexpected(opened.error());
+    log = std::move(*opened);
+  }
+  auto base = scout::ScoutBase::open(std::move(*link), clock, spec.scout, std::move(log));
+  if (!base) return fail(base.error().code, "--base scout:" + spec.can_interface + ": " + base.error().message);
+  auto camera = evk4::LiveCamera::open(evk4::open_openeb_camera, spec.serial, spec.camera, clock);
+  if (!camera) return std::unexpected(camera.error());
+  return std::unique_ptr<Devices>(new RobotDevices(std::move(*camera), std::move(*base), clock, spec.can_interface));
+}
+
+Result<void> save_camera_settings(const fs::path& map_dir, const std::map<std::string, std::string>& settings) {
+  if (settings.empty()) return {};
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  for (const auto& [key, value] : settings) y << YAML::Key << key << YAML::Value << value;
+  y << YAML::EndMap;
+  return detail::write_text_atomic(map_dir / "camera.yaml",
+                                   "# The camera settings in force during the teach (a repeat warns when its own differ)\n" +
+                                       std::string(y.c_str()) + "\n");
+}
+
+Result<std::map<std::string, std::string>> load_camera_settings(const fs::path& map_dir) {
+  const fs::path file = map_dir / "camera.yaml";
+  std::error_code ec;
+  if (!fs::exists(file, ec)) return std::map<std::string, std::string>{};
+  try {
+    const YAML::Node y = YAML::LoadFile(file.string());
+    if (!y.IsMap()) return fail(ErrorCode::format, file.string() + ": expected `key: value` lines");
+    std::map<std::string, std::string> out;
+    for (const auto& kv : y) out[kv.first.as<std::string>()] = kv.second.IsNull() ? "" : kv.second.as<std::string>();
+    return out;
+  } catch (const YAML::Exception& e) {
+    return fail(ErrorCode::format, file.string() + ": " + e.what());
+  }
+}
+
+std::optional<std::string> camera_settings_warning(const std::map<std::string, std::string>& map,
+                                                   const std::map<std::string, std::string>& now) {
+  if (map.empty() || now.empty()) return std::nullopt;
+  const auto d = evk4::differences(map, now);
+  if (d.empty()) return std::nullopt;
+  std::string s = "the camera's settings differ from the map's (matching may suffer): ";
+  for (std::size_t i = 0; i < d.size(); ++i) s += (i ? "; " : "") + d[i];
+  return s;
 }
 
 // ---------------------------------------------------------------------------------------------

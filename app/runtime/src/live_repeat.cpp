@@ -144,6 +144,9 @@ Devices& LiveRepeat::devices() noexcept { return *impl_->dev; }
 
 Result<std::unique_ptr<Devices>> repeat_devices(const DeviceSpec& spec, const SimMap& map, const LiveRepeatOptions& options,
                                                 bool realtime, const OpenOptions& open) {
+  if (spec.kind == DeviceSpec::Kind::evk4)
+    return fail(ErrorCode::unsupported, "--source evk4: the repeat on the robot is not written yet: the live repeat needs the map's "
+                                        "simulated world and ground truth (docs/hardware.md, \"What is not done\")");
   if (spec.kind == DeviceSpec::Kind::file) {
     auto dev = make_file_devices(spec.dir, {realtime, open});
     if (!dev) return std::unexpected(dev.error());
@@ -223,6 +226,9 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   impl->res.teach_speed_mps = m.teach_speed_mps;
   impl->res.seed = o.run.seed;
   impl->res.teach_truth = m.truth;
+  auto taught_with = load_camera_settings(m.dir);
+  if (!taught_with) return std::unexpected(taught_with.error());
+  if (auto w = camera_settings_warning(*taught_with, impl->dev->camera_settings())) impl->warn(impl->dev->now_us(), *w);
   return std::unique_ptr<LiveRepeat>(new LiveRepeat(std::move(impl)));
 }
 

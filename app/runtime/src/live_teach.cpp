@@ -96,6 +96,14 @@ Result<TeachDevices> teach_devices(const DeviceSpec& spec, const sim::World* wor
     out.devices = std::move(*dev);
     return out;
   }
+  if (spec.kind == DeviceSpec::Kind::evk4) {  // the robot: driven by teleop or by its RC transmitter
+    if (o.realtime) return fail(ErrorCode::invalid_argument, "--realtime: only for --source file: (the robot runs in real time)");
+    if (o.clock == nullptr) return fail(ErrorCode::invalid_argument, "--source evk4: the robot's devices need the runtime's clock");
+    auto dev = make_robot_devices(spec, *o.clock);
+    if (!dev) return std::unexpected(dev.error());
+    out.devices = std::move(*dev);
+    return out;
+  }
   if (o.teleop) return fail(ErrorCode::invalid_argument, "--drive teleop: a recording is not driven");
   auto files = find_recording(spec.dir);
   if (!files) return std::unexpected(files.error());
@@ -136,6 +144,7 @@ Result<std::unique_ptr<LiveTeach>> LiveTeach::make(std::unique_ptr<Devices> dev,
   wo.config_yaml = dump_config(config);
   auto writer = MapWriter::create(dir, p, wo);
   if (!writer) return std::unexpected(writer.error());
+  if (auto ok = save_camera_settings(dir, dev->camera_settings()); !ok) return std::unexpected(ok.error());
   if (sim) {
     std::error_code ec;
     fs::create_directories(dir / "time", ec);

@@ -236,9 +236,10 @@ void Runtime::Impl::run_teach(const TeachStartCommand& c) {
     run.clear();
   }
   DeviceSpec spec = options.devices;
-  spec.scout = cfg.scout_options();  // a Scout base's driver takes the settings in force
+  spec.scout = cfg.scout_options();  // a Scout base's driver and the camera take the settings in force
+  spec.camera = cfg.camera;
   auto dev = teach_devices(spec, options.world ? &*options.world : nullptr,
-                           {c.teleop, 1, 0.0, paced_file(), cfg.open_options()});
+                           {c.teleop, 1, 0.0, paced_file(), cfg.open_options(), &clock});
   if (!dev) return ended(MissionState::idle, fmt::format("teach of {} did not start: {}", c.map, dev.error().message), "error");
   LiveTeachOptions o = options.teach;
   o.teleop = c.teleop;
@@ -293,6 +294,7 @@ void Runtime::Impl::run_repeat(const RepeatStartCommand& c) {
   if (auto ok = check_repeat_options(o.run, *sim_map); !ok) return refuse(ok.error());
   DeviceSpec spec = options.devices;
   spec.scout = cfg.scout_options();
+  spec.camera = cfg.camera;
   auto dev = repeat_devices(spec, *sim_map, o, paced_file(), cfg.open_options());
   if (!dev) return refuse(dev.error());
   auto live = LiveRepeat::make(*sim_map, cfg, o, dir, clock, std::move(*dev));

@@ -13,6 +13,7 @@
 #include "evtr/control/velocity_limits.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/frames/frame.hpp"
+#include "evtr/hw/evk4/settings.hpp"
 #include "evtr/hw/scout/driver.hpp"
 #include "evtr/map/map_store.hpp"
 #include "evtr/map/teach_recorder.hpp"
@@ -115,6 +116,7 @@ struct Config {
   BaselineSection baseline;        ///< localiser of the NCC baselines
   ControlSection control;          ///< controllers
   scout::ScoutOptions scout;       ///< the Scout Mini driver (its base_limits: see scout_options())
+  evk4::CameraSettings camera;     ///< the EVK4: biases, ROI, event rate control
 
   /// The core matcher parameters these settings imply.
   MatchConfig match_config() const noexcept;

@@ -6,6 +6,8 @@
 ///                               simulated robot, with ground truth
 ///   --base scout-fake           with sim: the Scout driver over a fake CAN link to a simulated
 ///                               firmware that drives the simulated robot
+///   --source evk4[:SERIAL]      the EVK4 through OpenEB (the first camera, or by serial), with
+///   --base scout:IFACE          the Scout Mini on a SocketCAN interface: the robot
 ///   --source file:DIR           a recording (events.raw, odometry.csv, groundtruth.csv when
 ///                               present: what `evtr sim record` writes), paced by the clock
 ///                               (--realtime) or as fast as it goes; --base file (its default)
@@ -15,6 +17,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -28,6 +31,7 @@
 #include "evtr/events/event.hpp"
 #include "evtr/events/file_reader.hpp"
 #include "evtr/hw/clock.hpp"
+#include "evtr/hw/evk4/camera.hpp"
 #include "evtr/hw/scout/driver.hpp"
 #include "evtr/hw/sim/live_sim.hpp"
 #include "evtr/hw/sim/simulator.hpp"
@@ -73,26 +77,33 @@ class Devices {
   /// One line each on the camera and the base, for the snapshot ("sim: ok", "file: 12.0 of 24.8 s").
   virtual std::string camera_status() const = 0;
   virtual std::string base_status() const = 0;
+  /// The camera's settings in force (biases, ROI, ERC, serial), saved with a map and compared at
+  /// a repeat; empty for cameras without settings (the simulator's, a recording's).
+  virtual std::map<std::string, std::string> camera_settings() const { return {}; }
 };
 
 /// A parsed `--source` / `--base` pair.
 struct DeviceSpec {
-  enum class Kind { sim, file };
-  /// The base: the source's own (sim, file), or the Scout driver over a fake CAN link to the
-  /// simulated firmware, which drives the simulator's robot (`--base scout-fake`).
-  enum class Base { own, scout_fake };
+  enum class Kind { sim, file, evk4 };
+  /// The base: the source's own (sim, file), the Scout driver over a fake CAN link to the
+  /// simulated firmware, which drives the simulator's robot (`--base scout-fake`), or the Scout
+  /// on a CAN interface (`--base scout:IFACE`, with the EVK4).
+  enum class Base { own, scout_fake, scout };
   Kind kind = Kind::sim;
   std::string world;            ///< sim: the world's name
   std::string route;            ///< sim: the route (empty: the map's)
   std::filesystem::path dir;    ///< file: the recording
+  std::string serial;           ///< evk4: the camera's serial (empty: the first found)
   Base base = Base::own;        ///< the base
+  std::string can_interface;    ///< scout: the SocketCAN interface ("can0")
+  evk4::CameraSettings camera;  ///< evk4: biases, ROI, ERC (the config's camera section)
   scout::ScoutOptions scout;    ///< a Scout base's driver options (the config's scout_options())
   std::filesystem::path can_log;  ///< a Scout base logs its CAN traffic here, candump -l (empty: nowhere)
 };
 
 /// Parses `--source` and `--base` (empty: the source's own base). Errors name the flag: an
-/// unknown scheme, a base that cannot go with the source, a device not available yet (evk4,
-/// scout:IFACE, which needs the robot's camera).
+/// unknown scheme, a base that cannot go with the source (scout:IFACE goes with evk4 and evk4
+/// with it), and evk4 in a build without OpenEB ("built without OpenEB (see docs/hardware.md)").
 Result<DeviceSpec> parse_devices(const std::string& source, const std::string& base);
 
 /// The simulator as devices: one simulated robot, its camera half stepped by the source thread
@@ -189,6 +200,59 @@ class ScoutFakeDevices final : public Devices {
 /// The simulator's devices for `spec` (its base: the simulator's own, or scout-fake).
 Result<std::unique_ptr<Devices>> make_sim_devices(const DeviceSpec& spec, const sim::World& world, const sim::SimConfig& config,
                                                   const Pose2& start);
+
+/// The robot (`--source evk4[:SERIAL] --base scout:IFACE`): the EVK4 (evk4::LiveCamera, its
+/// events on the host's clock) and the Scout driver (scout::ScoutBase), on one clock. step_to()
+/// hands on the camera's events up to t with the driver's odometry around them; the lockstep
+/// keeps t behind the clock, so the camera's events for it have arrived. No ground truth.
+/// Thread contract: as Devices.
+class RobotDevices final : public Devices {
+ public:
+  /// Over an open camera and base that both run on `clock`, which must outlive them; `name` is
+  /// the base's interface for messages ("can0").
+  RobotDevices(std::unique_ptr<evk4::LiveCamera> camera, std::unique_ptr<scout::ScoutBase> base, const Clock& clock, std::string name);
+  ~RobotDevices() override;
+
+  Result<void> step_to(TimeUs t_us, const EventSink& sink) override;
+  TimeUs now_us() const noexcept override { return now_us_.load(); }
+  bool ended() const noexcept override { return false; }
+  bool paced() const noexcept override { return true; }
+  bool driven() const noexcept override { return true; }
+  RobotBase& base() noexcept override { return *base_; }
+  std::optional<GroundTruth> truth() const override { return std::nullopt; }
+  Geometry sensor() const noexcept override { return camera_->info().geometry; }
+  std::string camera_status() const override { return camera_->status(); }
+  std::string base_status() const override;
+  std::map<std::string, std::string> camera_settings() const override { return camera_->settings_in_force(); }
+  /// The camera and the driver (their counters, the driver's status).
+  const evk4::LiveCamera& camera() const noexcept { return *camera_; }
+  const scout::ScoutBase& driver() const noexcept { return *base_; }
+
+ private:
+  std::unique_ptr<evk4::LiveCamera> camera_;
+  std::unique_ptr<scout::ScoutBase> base_;
+  const Clock& clock_;
+  std::string name_;
+  std::atomic<TimeUs> now_us_{0};
+  std::vector<Event> events_;  // the source thread's
+};
+
+/// The robot's devices for `spec` (evk4 with scout:IFACE) on `clock` (which must outlive them):
+/// OpenEB's camera with spec.camera, the Scout driver with spec.scout over SocketCAN. Errors: the
+/// camera or the CAN interface could not be opened, or the robot did not answer (each named).
+Result<std::unique_ptr<Devices>> make_robot_devices(const DeviceSpec& spec, const Clock& clock);
+
+/// camera.yaml beside a map (docs/map-format.md): the camera settings in force during the teach
+/// (Devices::camera_settings()), one `key: value` line each. Written atomically; nothing for
+/// an empty `settings`.
+Result<void> save_camera_settings(const std::filesystem::path& map_dir, const std::map<std::string, std::string>& settings);
+/// Reads a map's camera.yaml; empty when the map has none (taught in the simulator or from a
+/// recording). Errors name the file.
+Result<std::map<std::string, std::string>> load_camera_settings(const std::filesystem::path& map_dir);
+/// The warning a repeat starts with when its camera's settings differ from the map's (naming
+/// each), or nothing when they agree or either side has none.
+std::optional<std::string> camera_settings_warning(const std::map<std::string, std::string>& map,
+                                                   const std::map<std::string, std::string>& now);
 
 /// What a recording is replayed with.
 struct FileDeviceOptions {

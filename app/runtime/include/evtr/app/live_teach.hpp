@@ -53,6 +53,7 @@ struct TeachDeviceOptions {
   double speed_mps = 0.0;   ///< simulator: drive speed (0: the route's)
   bool realtime = false;    ///< recording: paced by the clock (refused for the simulator: it always is)
   OpenOptions open;         ///< recording: how events.raw is opened
+  const Clock* clock = nullptr;  ///< the robot (evk4 with scout:IFACE): its devices run on this clock, which outlives them
 };
 
 /// The devices of a teach and what goes with them.
