@@ -77,11 +77,11 @@ Result<void> finish_recording(app::RecordingDevices& recording) {
 // The devices of `--source` and `--base` for a repeat of `map` (app::repeat_devices).
 Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, const std::string& base, bool realtime,
                                                      const app::SimMap& map, const app::LiveRepeatOptions& opt,
-                                                     const app::Config& config, const std::string& can_log) {
+                                                     const app::Config& config, const std::string& can_log, const Clock& clock) {
   auto spec = app::parse_devices(source, base);
   if (!spec) return std::unexpected(spec.error());
   if (auto ok = with_scout(*spec, config, can_log); !ok) return std::unexpected(ok.error());
-  return app::repeat_devices(*spec, map, opt, realtime, config.open_options());
+  return app::repeat_devices(*spec, map, opt, realtime, config.open_options(), &clock);
 }
 
 namespace {
@@ -102,10 +102,11 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   opt.run.laps = static_cast<std::uint32_t>(o.laps);
   opt.interrupt = &g_interrupted;
   if (auto ok = app::check(opt); !ok) return report(ok.error());
-  auto map = app::load_sim_map(o.map);
+  auto map = app::load_repeat_map(o.map);
   if (!map) return report(map.error());
   if (auto ok = app::check_repeat_options(opt.run, *map); !ok) return report(ok.error());
-  auto devices = repeat_devices(o.source, o.base, o.realtime, *map, opt, *config, o.can_log);
+  SteadyClock clock;  // before the devices: the robot's run on it
+  auto devices = repeat_devices(o.source, o.base, o.realtime, *map, opt, *config, o.can_log, clock);
   if (!devices) return report(devices.error());
   const bool paced = (*devices)->paced();
   std::error_code ec;
@@ -122,7 +123,6 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
     recording = rec->get();
     *devices = std::move(*rec);
   }
-  SteadyClock clock;
   auto live = app::LiveRepeat::make(*map, *config, opt, o.out, clock, std::move(*devices));
   if (!live) return report(live.error());
   std::signal(SIGINT, on_sigint);
@@ -136,13 +136,16 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   if (!o.no_plots)
     if (auto ok = app::write_run_plots(*run, o.out); !ok) return report(ok.error());
   const RunSummary& s = run->evaluation.summary;
-  fmt::print("{}: {} on {} at {:.2f} m/s, live: {} ({}); {:.0f}% of {:.1f} m; XTE mean {:.1f} cm, std {:.1f}, max {:.1f}; "
+  const std::string xte = run->has_truth ? fmt::format("XTE mean {:.1f} cm, std {:.1f}, max {:.1f}", 100.0 * s.xte_mean_m,
+                                                       100.0 * s.xte_std_m, 100.0 * s.xte_max_m)
+                                         : std::string("no ground truth, so no XTE");
+  fmt::print("{}: {} on {} at {:.2f} m/s, live: {} ({}); {:.0f}% of {:.1f} m; {}; "
              "{} corrections ({:.0f} Hz); match latency p50 {:.0f} us, p99 {:.0f} us; {} frames, {} skipped; {:.1f} s "
-             "simulated in {:.1f} s\n",
-             o.out, run->method, run->world, run->speed_mps, s.success ? "success" : "FAILED", run->detail,
-             100.0 * s.length_fraction, run->laps * run->evaluation.teach_length_m, 100.0 * s.xte_mean_m, 100.0 * s.xte_std_m,
-             100.0 * s.xte_max_m, s.corrections, s.correction_rate_hz, s.match_latency_us_p50, s.match_latency_us_p99,
-             run->frames, run->skipped_frames, run->duration_s, run->wall_s);
+             "{} in {:.1f} s\n",
+             o.out, run->method, run->world.empty() ? o.map : run->world, run->speed_mps, s.success ? "success" : "FAILED", run->detail,
+             100.0 * s.length_fraction, run->laps * run->evaluation.teach_length_m, xte, s.corrections, s.correction_rate_hz,
+             s.match_latency_us_p50, s.match_latency_us_p99, run->frames, run->skipped_frames, run->duration_s,
+             map->simulated() ? "simulated" : "on the devices", run->wall_s);
   return s.success ? 0 : 3;
 }
 

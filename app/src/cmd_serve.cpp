@@ -99,8 +99,9 @@ void print_url(const web::Server& server, const web::Token& token) {
 
 void add_device_options(CLI::App* cmd, RuntimeCli& d) {
   cmd->add_option("--sim", d.sim, "The simulator in real time: WORLD[:ROUTE] (= --source sim:WORLD --base sim)");
-  cmd->add_option("--source", d.source, "Camera: sim:WORLD[:ROUTE] or file:DIR (a recording)");
-  cmd->add_option("--base", d.base, "Robot base: sim (the default with --source sim:) or scout-fake (the Scout driver on a simulated firmware), file with --source file:");
+  cmd->add_option("--source", d.source, "Camera: sim:WORLD[:ROUTE], file:DIR (a recording) or evk4[:SERIAL] (the EVK4, with --base scout:IFACE)");
+  cmd->add_option("--base", d.base, "Robot base: sim (the default with --source sim:), scout-fake (the Scout driver on a simulated firmware), "
+                  "file with --source file:, or scout:IFACE (the Scout Mini on SocketCAN, with --source evk4)");
   cmd->add_option("--maps", d.maps, "The maps folder: teach_start writes <maps>/<name>, repeat_start repeats one")
       ->capture_default_str();
   cmd->add_option("--runs", d.runs, "Each repeat writes a new <runs>/<map>-<n>")->capture_default_str();

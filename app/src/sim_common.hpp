@@ -25,10 +25,11 @@ Result<sim::World> load_named_world(const std::string& arg);
 /// "X,Y,YAW_DEG" (metres, degrees) -> pose; the message names --pose.
 Result<Pose2> parse_pose(const std::string& s);
 /// The devices of `--source` and `--base` for a live repeat of `map` (app/src/cmd_live.cpp): the
-/// simulator of the map's world, or a recording (paced when `realtime`).
+/// simulator of the map's world, a recording (paced when `realtime`), or the robot on `clock`;
+/// a Scout base logs its CAN traffic to `can_log` (empty: nowhere).
 Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, const std::string& base, bool realtime,
                                                      const app::SimMap& map, const app::LiveRepeatOptions& options,
-                                                     const app::Config& config);
+                                                     const app::Config& config, const std::string& can_log, const Clock& clock);
 /// The devices and folders of a long-lived runtime from the command line (`evtr serve`, `evtr gui`,
 /// `evtr demo`): `sim` (WORLD[:ROUTE]) is shorthand for `--source sim:WORLD --base sim`.
 struct RuntimeCli {

@@ -113,6 +113,23 @@ TEST(ScoutDriver, OdometryBetweenReadingsIsCarriedForwardToNow) {
   EXPECT_NEAR(far, 0.8 * ScoutOptions{}.link_timeout_s, 1e-3);
 }
 
+// A camera's events arrive after the odometry readings of their time: odometry_at() in the
+// recent past is between the two readings around it, not the newest.
+TEST(ScoutDriver, OdometryInTheRecentPastIsInterpolatedBetweenReadings) {
+  Rig rig;
+  for (int i = 0; i < 50; ++i) {
+    ASSERT_TRUE(rig.base->command({0.8, 0.0}).has_value());
+    rig.step();
+  }
+  const OdometrySample now = rig.base->odometry().value();
+  const OdometrySample past = rig.base->odometry_at(rig.t - 30'000);  // between the readings 40 and 20 ms ago
+  EXPECT_EQ(past.t_us, rig.t - 30'000);
+  EXPECT_NEAR(now.T_odom_base.x_m - past.T_odom_base.x_m, 0.8 * 0.030, 1e-3);
+  EXPECT_NEAR(past.T_odom_base.y_m, 0.0, 1e-9);
+  // Before the oldest reading kept: the oldest (the driver keeps 5 s).
+  EXPECT_EQ(rig.base->odometry_at(-1'000'000).t_us, rig.base->odometry_at(0).t_us);
+}
+
 TEST(ScoutDriver, WheelDistanceOdometryAgreesWithTheVelocities) {
   ScoutOptions o;
   o.odometry = OdometryFeed::wheels;

@@ -89,8 +89,10 @@ Result<void> write_corrections_plot(const std::filesystem::path& png, const SimR
 
 Result<void> write_run_plots(const SimRepeatResult& run, const std::filesystem::path& dir) {
   const std::vector<LabelledRun> one{{fmt::format("{} repeat (ground truth)", run.method), &run}};
-  if (auto ok = write_trajectory_plot(dir / "trajectory.png", run_title(run), run.teach_truth, one); !ok) return ok;
-  if (auto ok = write_xte_plot(dir / "xte.png", "cross-track error: " + run_title(run), one); !ok) return ok;
+  if (run.has_truth) {  // the trajectory and XTE plots are ground truth's; without it only the corrections
+    if (auto ok = write_trajectory_plot(dir / "trajectory.png", run_title(run), run.teach_truth, one); !ok) return ok;
+    if (auto ok = write_xte_plot(dir / "xte.png", "cross-track error: " + run_title(run), one); !ok) return ok;
+  }
   if (run.matches > 0)
     if (auto ok = write_corrections_plot(dir / "corrections.png", run); !ok) return ok;
   return {};

@@ -143,16 +143,22 @@ LiveRepeat::~LiveRepeat() = default;
 Devices& LiveRepeat::devices() noexcept { return *impl_->dev; }
 
 Result<std::unique_ptr<Devices>> repeat_devices(const DeviceSpec& spec, const SimMap& map, const LiveRepeatOptions& options,
-                                                bool realtime, const OpenOptions& open) {
-  if (spec.kind == DeviceSpec::Kind::evk4)
-    return fail(ErrorCode::unsupported, "--source evk4: the repeat on the robot is not written yet: the live repeat needs the map's "
-                                        "simulated world and ground truth (docs/hardware.md, \"What is not done\")");
+                                                bool realtime, const OpenOptions& open, const Clock* clock) {
+  if (spec.kind == DeviceSpec::Kind::evk4) {
+    if (realtime) return fail(ErrorCode::invalid_argument, "--realtime: only for --source file: (the robot runs in real time)");
+    if (clock == nullptr) return fail(ErrorCode::invalid_argument, "--source evk4: the robot's devices need the runtime's clock");
+    return make_robot_devices(spec, *clock);
+  }
   if (spec.kind == DeviceSpec::Kind::file) {
     auto dev = make_file_devices(spec.dir, {realtime, open});
     if (!dev) return std::unexpected(dev.error());
     return std::move(*dev);
   }
   if (realtime) return fail(ErrorCode::invalid_argument, "--realtime: only for --source file: (the simulator always runs in real time)");
+  if (!map.simulated())
+    return fail(ErrorCode::invalid_argument, fmt::format("--source sim:{}: the map {} was not taught in the simulator (it has no "
+                                                         "world.yaml): repeat it on the devices it was taught with",
+                                                         spec.world, map.dir.string()));
   if (spec.world != map.world.name)
     return fail(ErrorCode::invalid_argument, fmt::format("--source sim:{}: the map {} was taught in world '{}'", spec.world,
                                                          map.dir.string(), map.world.name));
@@ -184,9 +190,11 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   if (uses_gray(o.run.method))
     return fail(ErrorCode::unsupported, fmt::format("--method {}: the live driver frames events only (the NCC baselines run in `evtr sim repeat`)",
                                                     method_name(o.run.method)));
-  const sim::Route* route = m.world.find_route(m.route);
-  if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
-  const double speed = o.run.speed_mps > 0.0 ? o.run.speed_mps : m.teach_speed_mps;
+  // A map taught on the robot or from a recording has no world and no route: only the devices.
+  const sim::Route* route = m.simulated() ? m.world.find_route(m.route) : nullptr;
+  if (m.simulated() && route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
+  const double speed =
+      o.run.speed_mps > 0.0 ? o.run.speed_mps : m.teach_speed_mps > 0.0 ? m.teach_speed_mps : config.control.speed_mps;
   const sim::SimConfig sc = repeat_sim_config(o.run);  // odometry only: no camera
   if (auto ok = check_repeat_options(o.run, m); !ok) return std::unexpected(ok.error());
   const RepeatPipelineOptions po = pipeline_options(m, o.run, speed, sc);
@@ -194,14 +202,15 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   if (!frames) return std::unexpected(frames.error());
   auto pipe = RepeatPipeline::make(m.map, *frames, config, po);
   if (!pipe) return std::unexpected(pipe.error());
-  auto observer = RepeatObserver::make(
-      m, o.run.off_route_m, repeat_budget_s(o.run.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed, o.run.laps),
-      o.run.laps);
+  const double route_m = std::max(0.2, m.map.length_m());
+  auto observer = RepeatObserver::make(m, o.run.off_route_m,
+                                       route ? repeat_budget_s(o.run.max_duration_s, *route, route_m, speed, o.run.laps)
+                                             : repeat_budget_s(o.run.max_duration_s, m.map, speed, o.run.laps),
+                                       o.run.laps);
   if (!observer) return std::unexpected(observer.error());
   if (dev == nullptr) return fail(ErrorCode::invalid_argument, "live repeat: no devices");
-  if (!dev->truth())
-    return fail(ErrorCode::unsupported, "--source: the live repeat checks the run against ground truth, and these devices have "
-                                        "none (a recording needs its groundtruth.csv)");
+  // Without ground truth (the robot, a recording without groundtruth.csv) the run is judged by its
+  // mission alone: no XTE, no collision or off-route checks (docs/runtime.md, "Ground truth").
   auto binning = Binning::make(dev->sensor(), m.map.parameters.binning);
   if (!binning) return std::unexpected(binning.error());
   if (binning->frame() != m.map.parameters.frame)
@@ -215,7 +224,10 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
     if (!made) return std::unexpected(made.error());
     framer.emplace(std::move(*made));
   }
-  auto recorder = RunRecorder::make(out, m.truth, o.run.laps);
+  // XTE needs both the teach's ground truth and the devices'.
+  const bool with_truth = dev->truth().has_value() && !m.truth.empty();
+  auto recorder = RunRecorder::make(out, with_truth ? std::span<const TrackSample>(m.truth) : std::span<const TrackSample>(), o.run.laps,
+                                    m.map.length_m());
   if (!recorder) return std::unexpected(recorder.error());
   auto impl = std::make_unique<Impl>(m, config, o, clock, std::move(*pipe), std::move(*observer), std::move(*recorder),
                                      std::move(dev), std::move(framer));
@@ -470,7 +482,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
     auto read = m.dev->base().odometry();
     if (read) last_odom = *read;
     const OdometrySample* odom = &last_odom;
-    const std::optional<GroundTruth> truth = m.dev->truth();  // make() checked that there is one
+    const std::optional<GroundTruth> truth = m.dev->truth();  // none on the robot
     if (const TimeUs tc = m.last_correction_us.exchange(-1); tc >= 0) m.correction_to_command.add(static_cast<double>(t - tc));
     VelocityCommand cmd{};
     bool ended = false, halt = false;
@@ -497,7 +509,9 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
         m.held = std::move(held);
       }
       while (auto c = m.commands.pop(std::chrono::microseconds(0))) m.handle(*c, t, odom->T_odom_base);
-      ended = m.observer.step({t, *odom, truth->T_world_base, truth->collided, truth->collision_us, m.sent}, m.pipe, m.recorder, m.res);
+      ended = m.observer.step({t, *odom, truth ? std::optional<Pose2>(truth->T_world_base) : std::nullopt, truth && truth->collided,
+                               truth ? truth->collision_us : 0, m.sent},
+                              m.pipe, m.recorder, m.res);
       if (!ended && out_of_data) {  // the recording is over before the route: "incomplete"
         m.observer.end({});
         m.res.detail = fmt::format("the recording ended at t = {:.1f} s", to_seconds(m.dev->now_us()));

@@ -39,13 +39,14 @@ std::int64_t NodeTracker::nearest(const Eigen::Vector2d& p) {
 Result<RepeatObserver> RepeatObserver::make(const SimMap& m, double off_route_m, double budget_s, std::uint32_t laps) {
   // The taught path (ground truth), for the off-route bound: a robot that wanders this far from
   // it, even in the open and even if it later comes back, would have needed an operator.
+  const auto nodes = static_cast<std::int64_t>(m.map.nodes.size());
+  if (m.truth.empty()) return RepeatObserver(std::nullopt, NodeTracker({}, laps > 1), off_route_m, budget_s, laps, nodes);
   auto teach_index = NearestPointIndex::make(positions(m.truth));
   if (!teach_index) return std::unexpected(teach_index.error());
   // Teach node positions in the world (ground truth at each node's time), for the goal-index check.
   std::vector<Eigen::Vector2d> node_truth;
   node_truth.reserve(m.map.nodes.size());
   for (const MapNode& n : m.map.nodes) node_truth.push_back(position_at(m.truth, n.t_us));
-  const auto nodes = static_cast<std::int64_t>(node_truth.size());
   return RepeatObserver(std::move(*teach_index), NodeTracker(std::move(node_truth), laps > 1), off_route_m, budget_s, laps, nodes);
 }
 
@@ -53,14 +54,17 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
   TrajectoryRow row;
   row.t_us = s.t_us;
   row.odom = s.odom.T_odom_base;
-  row.truth = s.truth;
+  // Ground truth counts only against the teach's: a run without either is judged by its mission.
+  const bool truth = s.truth.has_value() && teach_index_.has_value();
+  row.has_truth = truth;
+  if (truth) row.truth = *s.truth;
   row.v_mps = s.command.v_mps;
   row.w_radps = s.command.w_radps;
   if (pipe.start_node()) {
     row.goal = static_cast<std::int64_t>(pipe.localiser().goal().index);
     row.goal_odom = pipe.localiser().goal().T_odom_goal;
-    row.nearest = tracker_.nearest(row.truth.t());
-    if (pipe.repeating()) {
+    if (truth) row.nearest = tracker_.nearest(row.truth.t());
+    if (truth && pipe.repeating()) {
       // The robot is on the segment from goal k-1 to goal k: k-1 is its current node. Round a
       // circular route the error is the shorter way (node n-1 is one before node 0).
       std::int64_t diff = row.goal - 1 - row.nearest;
@@ -76,14 +80,15 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
   }
   recorder.trajectory(row);
   laps_completed_ = pipe.laps_completed();
-  xte_m_ = teach_index_.nearest(row.truth.t()).distance_m;
+  if (pipe.repeating()) furthest_goal_ = std::max(furthest_goal_, static_cast<std::int64_t>(laps_completed_) * nodes_ + row.goal);
+  if (truth) xte_m_ = teach_index_->nearest(row.truth.t()).distance_m;
 
   if (s.collided) {
     outcome_.collided = true;
     res.detail = fmt::format("collision at t = {:.1f} s", to_seconds(s.collision_us));
     return true;
   }
-  if (pipe.repeating() && off_route_m_ > 0.0) {
+  if (truth && pipe.repeating() && off_route_m_ > 0.0) {
     const double off = *xte_m_;
     if (off > off_route_m_) {
       outcome_.off_route = true;
@@ -116,6 +121,13 @@ void RepeatObserver::summarise(SimRepeatResult& res) const {
   res.goal_index_within_one = goal_err_n_ > 0 ? static_cast<double>(goal_err_ok_) / static_cast<double>(goal_err_n_) : 0.0;
   res.laps = laps_;
   res.laps_completed = laps_completed_;
+  if (!res.has_truth && !res.evaluation.summary.success && nodes_ > 1) {
+    // The goal k is being driven to: node k-1 is passed.
+    const double passed = static_cast<double>(std::max<std::int64_t>(0, furthest_goal_ - 1));
+    const double fraction = std::clamp(passed / (static_cast<double>(laps_) * static_cast<double>(nodes_ - 1)), 0.0, 1.0);
+    res.evaluation.summary.length_fraction = fraction;
+    res.evaluation.progress_m = fraction * static_cast<double>(laps_) * res.evaluation.teach_length_m;
+  }
 }
 
 double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps, std::uint32_t laps) {
@@ -124,6 +136,15 @@ double repeat_budget_s(double max_duration_s, const sim::Route& route, double ro
   for (const auto& st : route.steps) turns += st.is_turn ? std::fabs(st.turn_rad) : std::numbers::pi / 2;
   const double lap_s = route_len_m / speed_mps + turns / std::max(0.1, route.turn_radps);
   return 3.0 * (laps == 1 ? lap_s : static_cast<double>(laps) * lap_s) + 60.0;
+}
+
+double repeat_budget_s(double max_duration_s, const TopometricMap& map, double speed_mps, std::uint32_t laps) {
+  if (max_duration_s > 0) return max_duration_s;
+  double turns = 0.0;
+  for (std::size_t i = 1; i < map.nodes.size(); ++i)
+    turns += std::fabs(wrap_angle(map.nodes[i].T_odom_base.yaw_rad - map.nodes[i - 1].T_odom_base.yaw_rad));
+  const double lap_s = std::max(0.2, map.length_m()) / speed_mps + turns / 0.5;
+  return 3.0 * static_cast<double>(laps) * lap_s + 60.0;
 }
 
 }  // namespace evtr::app

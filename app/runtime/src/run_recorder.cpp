@@ -30,15 +30,38 @@ constexpr const char* kCorrectionsHeader =
 // Most points a plot's series keeps.
 constexpr std::size_t kSeries = 4096;
 
+// The evaluation of a run without ground truth: the mission's verdict, no XTE (zero, and
+// result.json writes null), the correction rate over the trajectory's span. The progress along
+// the route is the observer's (RepeatObserver::summarise).
+Result<RunEvaluation> without_truth(const RunOutcome& outcome, std::int64_t corrections, double p50, double p99, double route_m,
+                                    TimeUs first_us, TimeUs last_us) {
+  if (corrections < 0) return fail(ErrorCode::invalid_argument, fmt::format("run evaluation: {} corrections", corrections));
+  RunEvaluation ev;
+  ev.teach_length_m = route_m;
+  ev.duration_s = first_us < 0 ? 0.0 : to_seconds(last_us - first_us);
+  RunSummary& s = ev.summary;
+  const Verdict verdict = judge(outcome);
+  s.success = verdict.success;
+  s.failure_reason = verdict.failure_reason;
+  s.length_fraction = s.success ? 1.0 : 0.0;
+  s.corrections = corrections;
+  s.correction_rate_hz = ev.duration_s > 0.0 ? static_cast<double>(corrections) / ev.duration_s : 0.0;
+  s.match_latency_us_p50 = p50;
+  s.match_latency_us_p99 = p99;
+  return ev;
+}
+
 }  // namespace
 
 struct RunRecorder::Impl {
-  Impl(fs::path d, detail::CsvStream t, detail::CsvStream c, RunEvaluator e)
-      : dir(std::move(d)), trajectory(std::move(t)), corrections(std::move(c)), evaluator(std::move(e)),
+  Impl(fs::path d, detail::CsvStream t, detail::CsvStream c, std::optional<RunEvaluator> e, double route)
+      : dir(std::move(d)), trajectory(std::move(t)), corrections(std::move(c)), evaluator(std::move(e)), route_m(route),
         latencies(dir, "match latencies"), best_rhos(dir, "best rho"), best_scores(dir, "best scores"), xte(dir, "XTE") {}
   fs::path dir;
   detail::CsvStream trajectory, corrections;
-  RunEvaluator evaluator;
+  std::optional<RunEvaluator> evaluator;  // none without ground truth
+  double route_m = 0.0;                   // the route's length when there is no evaluator
+  TimeUs first_us = -1, last_us = 0;      // the trajectory's time span (the correction rate without an evaluator)
   SpilledValues latencies, best_rhos, best_scores, xte;
   Decimated<TrajectoryRow> trajectory_series{kSeries};
   Decimated<CorrectionRow> correction_series{kSeries};
@@ -50,31 +73,44 @@ RunRecorder::RunRecorder(RunRecorder&&) noexcept = default;
 RunRecorder& RunRecorder::operator=(RunRecorder&&) noexcept = default;
 RunRecorder::~RunRecorder() = default;
 
-Result<RunRecorder> RunRecorder::make(const fs::path& dir, std::span<const TrackSample> teach_truth, std::uint32_t laps) {
+Result<RunRecorder> RunRecorder::make(const fs::path& dir, std::span<const TrackSample> teach_truth, std::uint32_t laps,
+                                      double route_m) {
   if (dir.empty()) return fail(ErrorCode::invalid_argument, "run directory: none given");
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return fail(ErrorCode::io, dir.string() + ": cannot create directory: " + ec.message());
-  auto evaluator = RunEvaluator::make(teach_truth, {}, laps);
-  if (!evaluator) return std::unexpected(evaluator.error());
+  std::optional<RunEvaluator> evaluator;
+  if (!teach_truth.empty()) {
+    auto made = RunEvaluator::make(teach_truth, {}, laps);
+    if (!made) return std::unexpected(made.error());
+    evaluator.emplace(std::move(*made));
+  } else if (laps == 0) {
+    return fail(ErrorCode::invalid_argument, "run evaluation: laps 0");
+  }
   auto trajectory = detail::CsvStream::open(dir / "trajectory.csv", kTrajectoryHeader);
   if (!trajectory) return std::unexpected(trajectory.error());
   auto corrections = detail::CsvStream::open(dir / "corrections.csv", kCorrectionsHeader);
   if (!corrections) return std::unexpected(corrections.error());
-  return RunRecorder(std::make_unique<Impl>(dir, std::move(*trajectory), std::move(*corrections), std::move(*evaluator)));
+  return RunRecorder(
+      std::make_unique<Impl>(dir, std::move(*trajectory), std::move(*corrections), std::move(evaluator), route_m));
 }
 
 const fs::path& RunRecorder::dir() const noexcept { return impl_->dir; }
 
 void RunRecorder::trajectory(const TrajectoryRow& t) noexcept {
   Impl& m = *impl_;
-  fmt::format_to(std::back_inserter(m.trajectory.buffer()), "{},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{},{:.5f},{:.5f},{:.5f},{},{:.4f},{:.4f}\n",
-                 t.t_us, t.odom.x_m, t.odom.y_m, t.odom.yaw_rad, t.truth.x_m, t.truth.y_m, t.truth.yaw_rad, t.goal,
-                 t.goal_odom.x_m, t.goal_odom.y_m, t.goal_odom.yaw_rad, t.nearest, t.v_mps, t.w_radps);
+  auto out = std::back_inserter(m.trajectory.buffer());
+  fmt::format_to(out, "{},{:.5f},{:.5f},{:.5f},", t.t_us, t.odom.x_m, t.odom.y_m, t.odom.yaw_rad);
+  if (t.has_truth) fmt::format_to(out, "{:.5f},{:.5f},{:.5f},", t.truth.x_m, t.truth.y_m, t.truth.yaw_rad);
+  else fmt::format_to(out, ",,,");  // no ground truth: empty columns
+  fmt::format_to(out, "{},{:.5f},{:.5f},{:.5f},{},{:.4f},{:.4f}\n", t.goal, t.goal_odom.x_m, t.goal_odom.y_m, t.goal_odom.yaw_rad,
+                 t.nearest, t.v_mps, t.w_radps);
   m.trajectory.row_done();
   m.trajectory_series.push(t);
-  if (m.error) return;
-  auto x = m.evaluator.add({t.t_us, t.truth.x_m, t.truth.y_m});
+  if (m.first_us < 0) m.first_us = t.t_us;
+  m.last_us = t.t_us;
+  if (m.error || !m.evaluator || !t.has_truth) return;
+  auto x = m.evaluator->add({t.t_us, t.truth.x_m, t.truth.y_m});
   if (!x) m.error = x.error();
   else m.xte.add(x->xte_m);
 }
@@ -112,9 +148,11 @@ Result<void> RunRecorder::finish(const RunOutcome& outcome, std::int64_t correct
   if (!p50) return std::unexpected(p50.error());
   auto p99 = m.latencies.percentile(99.0);
   if (!p99) return std::unexpected(p99.error());
-  auto ev = m.evaluator.finish(outcome, corrections, *p50, *p99,
-                               [&](const std::function<void(double)>& f) { return m.xte.replay(f); });
+  Result<RunEvaluation> ev = m.evaluator ? m.evaluator->finish(outcome, corrections, *p50, *p99,
+                                                               [&](const std::function<void(double)>& f) { return m.xte.replay(f); })
+                                         : without_truth(outcome, corrections, *p50, *p99, m.route_m, m.first_us, m.last_us);
   if (!ev) return std::unexpected(ev.error());
+  res.has_truth = m.evaluator.has_value();
   auto rho = m.best_rhos.percentile(50.0);
   if (!rho) return std::unexpected(rho.error());
   auto score = m.best_scores.percentile(50.0);

@@ -275,7 +275,7 @@ void Runtime::Impl::run_repeat(const RepeatStartCommand& c) {
   const auto refuse = [&](const Error& e) {
     ended(MissionState::idle, fmt::format("repeat of {} did not start: {}", c.map, e.message), "error");
   };
-  auto sim_map = load_sim_map(options.maps / c.map);
+  auto sim_map = load_repeat_map(options.maps / c.map);
   if (!sim_map) return refuse(sim_map.error());
   LiveRepeatOptions o = options.repeat;
   auto method = parse_method(c.method);
@@ -295,7 +295,7 @@ void Runtime::Impl::run_repeat(const RepeatStartCommand& c) {
   DeviceSpec spec = options.devices;
   spec.scout = cfg.scout_options();
   spec.camera = cfg.camera;
-  auto dev = repeat_devices(spec, *sim_map, o, paced_file(), cfg.open_options());
+  auto dev = repeat_devices(spec, *sim_map, o, paced_file(), cfg.open_options(), &clock);
   if (!dev) return refuse(dev.error());
   auto live = LiveRepeat::make(*sim_map, cfg, o, dir, clock, std::move(*dev));
   if (!live) return refuse(live.error());
@@ -305,9 +305,10 @@ void Runtime::Impl::run_repeat(const RepeatStartCommand& c) {
   if (options.on_repeat_done) options.on_repeat_done(*r, dir);
   const RunSummary& s = r->evaluation.summary;
   const std::string what =
-      fmt::format("repeat of {} ({}): {}, {:.0f}% of the route, mean XTE {:.1f} cm, {:.0f} corrections/s ({}); {}", c.map,
-                  r->method, s.success ? "success" : "FAILED (" + s.failure_reason.value_or("?") + ")",
-                  100.0 * s.length_fraction, 100.0 * s.xte_mean_m, s.correction_rate_hz, r->detail, dir.string());
+      fmt::format("repeat of {} ({}): {}, {:.0f}% of the route, {}, {:.0f} corrections/s ({}); {}", c.map, r->method,
+                  s.success ? "success" : "FAILED (" + s.failure_reason.value_or("?") + ")", 100.0 * s.length_fraction,
+                  r->has_truth ? fmt::format("mean XTE {:.1f} cm", 100.0 * s.xte_mean_m) : std::string("no ground truth"),
+                  s.correction_rate_hz, r->detail, dir.string());
   const MissionState at_end = board.get()->state;
   if (s.failure_reason == "fault") return ended(MissionState::fault, what, "error");
   if (at_end == MissionState::estop) return ended(MissionState::estop, what, "warn");

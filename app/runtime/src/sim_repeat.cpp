@@ -158,6 +158,23 @@ class SteppedMatching {
 
 }  // namespace
 
+namespace {
+// The teach's ground truth, and its pose at each node's time.
+Result<void> read_map_truth(SimMap& out, const fs::path& file) {
+  auto truth = read_odometry(file);
+  if (!truth) return std::unexpected(truth.error());
+  if (truth->size() < 2) return fail(ErrorCode::format, file.string() + ": fewer than two samples");
+  out.truth = to_track(*truth);
+  out.node_truth.reserve(out.map.nodes.size());
+  for (const MapNode& n : out.map.nodes) {
+    const auto pose = pose_at(*truth, n.t_us);
+    if (!pose) return fail(ErrorCode::format, fmt::format("{}: does not cover node {} (t = {} us)", file.string(), n.id, n.t_us));
+    out.node_truth.push_back(*pose);
+  }
+  return {};
+}
+}  // namespace
+
 Result<SimMap> load_sim_map(const fs::path& dir) {
   SimMap out;
   out.dir = dir;
@@ -182,16 +199,23 @@ Result<SimMap> load_sim_map(const fs::path& dir) {
   if (!map) return std::unexpected(map.error());
   out.map = std::move(*map);
   if (!out.map.parameters.complete) return fail(ErrorCode::state, dir.string() + ": the teach did not finish (map.yaml complete: false)");
-  auto truth = read_odometry(dir / "groundtruth.csv");
-  if (!truth) return std::unexpected(truth.error());
-  if (truth->size() < 2) return fail(ErrorCode::format, (dir / "groundtruth.csv").string() + ": fewer than two samples");
-  out.truth = to_track(*truth);
-  out.node_truth.reserve(out.map.nodes.size());
-  for (const MapNode& n : out.map.nodes) {
-    const auto pose = pose_at(*truth, n.t_us);
-    if (!pose)
-      return fail(ErrorCode::format, fmt::format("{}: does not cover node {} (t = {} us)", (dir / "groundtruth.csv").string(), n.id, n.t_us));
-    out.node_truth.push_back(*pose);
+  if (auto ok = read_map_truth(out, dir / "groundtruth.csv"); !ok) return std::unexpected(ok.error());
+  return out;
+}
+
+Result<SimMap> load_repeat_map(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir / "sim.yaml", ec)) return load_sim_map(dir);
+  SimMap out;
+  out.dir = dir;
+  auto map = load_map(dir);
+  if (!map) return std::unexpected(map.error());
+  out.map = std::move(*map);
+  if (!out.map.parameters.complete) return fail(ErrorCode::state, dir.string() + ": the teach did not finish (map.yaml complete: false)");
+  if (const std::string& g = out.map.parameters.files.groundtruth; !g.empty()) {
+    const fs::path file = fs::path(g).is_absolute() ? fs::path(g) : dir / g;
+    if (fs::exists(file, ec))
+      if (auto ok = read_map_truth(out, file); !ok) return std::unexpected(ok.error());
   }
   return out;
 }
@@ -239,7 +263,12 @@ Result<void> check_repeat_options(const SimRepeatOptions& options) {
 }
 
 RouteClosure map_closure(const SimMap& m) {
-  return route_closure(m.node_truth, m.map.parameters.delta_d_m, m.map.parameters.delta_alpha_rad);
+  if (!m.node_truth.empty()) return route_closure(m.node_truth, m.map.parameters.delta_d_m, m.map.parameters.delta_alpha_rad);
+  // No ground truth (taught on the robot): the nodes' odometry, which must close within the same bounds.
+  std::vector<Pose2> poses;
+  poses.reserve(m.map.nodes.size());
+  for (const MapNode& n : m.map.nodes) poses.push_back(n.T_odom_base);
+  return route_closure(poses, m.map.parameters.delta_d_m, m.map.parameters.delta_alpha_rad);
 }
 
 Result<void> check_repeat_options(const SimRepeatOptions& options, const SimMap& m) {
@@ -388,6 +417,8 @@ std::string result_json(const SimRepeatResult& r) {
         },
         f.value);
   }
+  if (!r.has_truth)  // no ground truth: no XTE, rather than a zero that reads as a perfect run
+    for (const char* key : {"xte_mean_m", "xte_std_m", "xte_max_m"}) j[key] = nullptr;
   j["method"] = r.method;
   j["world"] = r.world;
   j["route"] = r.route;

@@ -12,6 +12,7 @@ namespace evtr::scout {
 namespace {
 
 constexpr TimeUs kEnableRetryUs = 100'000;  // 0x421 again at most this often while in standby
+constexpr std::size_t kOdometryHistory = 256;  // readings odometry_at() looks back over: 5 s at 50 Hz
 
 TimeUs us(double seconds) { return static_cast<TimeUs>(std::llround(seconds * 1e6)); }
 
@@ -115,6 +116,9 @@ void ScoutLink::integrate(double v_mps, double w_radps, TimeUs t_us) {
   odom_.t_us = std::max(odom_.t_us, t_us);
   odom_.v_mps = v_mps;
   odom_.w_radps = w_radps;
+  if (!history_.empty() && history_.back().t_us == odom_.t_us) history_.back() = odom_;
+  else history_.push_back(odom_);
+  if (history_.size() > kOdometryHistory) history_.pop_front();
 }
 
 void ScoutLink::integrate_wheels(const Odometry& wheels, TimeUs t_us) {
@@ -132,7 +136,23 @@ void ScoutLink::integrate_wheels(const Odometry& wheels, TimeUs t_us) {
 
 OdometrySample ScoutLink::odometry_at(TimeUs t_us) const noexcept {
   OdometrySample o = odom_;
-  if (!odom_started_ || t_us <= o.t_us) return o;
+  if (!odom_started_ || t_us == o.t_us) return o;
+  if (t_us < o.t_us) {
+    // In the recent past (camera events arrive after the readings of their time): between the
+    // two readings around t; before the oldest kept, the oldest.
+    auto it = std::lower_bound(history_.begin(), history_.end(), t_us, [](const OdometrySample& s, TimeUs t) { return s.t_us < t; });
+    if (it == history_.begin()) return history_.empty() ? o : history_.front();
+    if (it == history_.end()) return o;
+    const OdometrySample& a = *(it - 1);
+    const OdometrySample& b = *it;
+    const double f = static_cast<double>(t_us - a.t_us) / static_cast<double>(b.t_us - a.t_us);
+    o = b;
+    o.t_us = t_us;
+    o.T_odom_base.x_m = a.T_odom_base.x_m + f * (b.T_odom_base.x_m - a.T_odom_base.x_m);
+    o.T_odom_base.y_m = a.T_odom_base.y_m + f * (b.T_odom_base.y_m - a.T_odom_base.y_m);
+    o.T_odom_base.yaw_rad = wrap_angle(a.T_odom_base.yaw_rad + f * wrap_angle(b.T_odom_base.yaw_rad - a.T_odom_base.yaw_rad));
+    return o;
+  }
   const double dt_s = std::min(to_seconds(t_us - o.t_us), options_.link_timeout_s);
   const double dth = o.w_radps * dt_s, mid = o.T_odom_base.yaw_rad + 0.5 * dth;
   o.T_odom_base.x_m += o.v_mps * dt_s * std::cos(mid);

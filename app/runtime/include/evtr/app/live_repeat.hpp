@@ -46,10 +46,11 @@ Result<void> check(const LiveRepeatOptions& options);
 Result<std::unique_ptr<SimDevices>> repeat_sim_devices(const SimMap& map, const LiveRepeatOptions& options);
 
 /// The devices of `spec` for a repeat of `map`: the simulator of the map's world (refused when
-/// `spec` names another world or route), or a recording, paced when `realtime` (refused for the
-/// simulator: it always is). Errors name the flag.
+/// `spec` names another world or route, or the map has none), a recording, paced when
+/// `realtime` (refused for the simulator and the robot: they always are), or the robot on
+/// `clock` (which must outlive them). Errors name the flag.
 Result<std::unique_ptr<Devices>> repeat_devices(const DeviceSpec& spec, const SimMap& map, const LiveRepeatOptions& options,
-                                                bool realtime, const OpenOptions& open);
+                                                bool realtime, const OpenOptions& open, const Clock* clock = nullptr);
 
 /// The driver's own timing figures of a finished run (`evtr bench live`, docs/performance.md).
 struct LiveRunStats {

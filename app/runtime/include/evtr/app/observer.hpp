@@ -41,7 +41,7 @@ class NodeTracker {
 struct ObservedStep {
   TimeUs t_us = 0;            ///< time of the step
   OdometrySample odom;        ///< odometry now
-  Pose2 truth;                ///< ground truth now
+  std::optional<Pose2> truth; ///< ground truth now (none on the robot, or a recording without it)
   bool collided = false;      ///< the simulator saw a collision
   TimeUs collision_us = 0;    ///< when
   VelocityCommand command;    ///< the command in force since the last step
@@ -51,7 +51,8 @@ struct ObservedStep {
 class RepeatObserver {
  public:
   /// For a map, with the off-route bound (0: none) and the time budget, repeated `laps` times
-  /// (more than one: a circular route, whose node tracking and goal-index error wrap).
+  /// (more than one: a circular route, whose node tracking and goal-index error wrap). A map
+  /// without ground truth gives an observer that checks the mission and the budget only.
   static Result<RepeatObserver> make(const SimMap& map, double off_route_m, double budget_s, std::uint32_t laps = 1);
 
   /// Records a step (a trajectory row, into `recorder`) and checks whether the run ends here;
@@ -66,15 +67,16 @@ class RepeatObserver {
   /// The ground-truth distance from the taught path at the last step (the live cross-track
   /// error a front-end shows), or nullopt before the first step.
   std::optional<double> xte_m() const noexcept { return xte_m_; }
-  /// Fills res's goal-index error figures and the laps completed.
+  /// Fills res's goal-index error figures and the laps completed; without ground truth, the
+  /// progress (the furthest goal reached over the route's nodes).
   void summarise(SimRepeatResult& res) const;
 
  private:
-  RepeatObserver(NearestPointIndex teach_index, NodeTracker tracker, double off_route_m, double budget_s, std::uint32_t laps,
-                 std::int64_t nodes)
+  RepeatObserver(std::optional<NearestPointIndex> teach_index, NodeTracker tracker, double off_route_m, double budget_s,
+                 std::uint32_t laps, std::int64_t nodes)
       : teach_index_(std::move(teach_index)), tracker_(std::move(tracker)), off_route_m_(off_route_m), budget_s_(budget_s),
         laps_(laps), nodes_(nodes) {}
-  NearestPointIndex teach_index_;
+  std::optional<NearestPointIndex> teach_index_;  // none without the teach's ground truth
   NodeTracker tracker_;
   double off_route_m_ = 1.0;
   double budget_s_ = 0.0;
@@ -85,11 +87,14 @@ class RepeatObserver {
   RunOutcome outcome_;
   double goal_err_max_ = 0.0;
   std::uint64_t goal_err_n_ = 0, goal_err_ok_ = 0;
+  std::int64_t furthest_goal_ = 0;  // the furthest goal while repeating, laps counted on (the progress without ground truth)
 };
 
 /// The default time budget of a repeat: three times the nominal drive and turn time of `laps`
 /// laps, plus a minute (or max_duration_s when it is set).
 double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps,
                        std::uint32_t laps = 1);
+/// The same for a map without a route (taught on the robot): its length, and its turns at 0.5 rad/s.
+double repeat_budget_s(double max_duration_s, const TopometricMap& map, double speed_mps, std::uint32_t laps = 1);
 
 }  // namespace evtr::app

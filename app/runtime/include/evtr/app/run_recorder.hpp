@@ -23,9 +23,11 @@ class RunRecorder {
  public:
   /// Records into `dir` (created if needed): trajectory.csv and corrections.csv are written to
   /// their `.partial` files as rows come and renamed into place by finish(). The evaluation is
-  /// against the teach's ground truth `teach_truth`, driven `laps` times (docs/repeat.md).
+  /// against the teach's ground truth `teach_truth`, driven `laps` times (docs/repeat.md). With
+  /// no ground truth (empty `teach_truth`: the robot) there is no XTE: the verdict is the
+  /// mission's, and `route_m` (the map's length) is the route's length.
   static Result<RunRecorder> make(const std::filesystem::path& dir, std::span<const TrackSample> teach_truth,
-                                  std::uint32_t laps = 1);
+                                  std::uint32_t laps = 1, double route_m = 0.0);
   RunRecorder(RunRecorder&&) noexcept;
   RunRecorder& operator=(RunRecorder&&) noexcept;
   ~RunRecorder();

@@ -118,6 +118,7 @@ struct TrajectoryRow {
   TimeUs t_us = 0;            ///< virtual time
   Pose2 odom;                 ///< odometry pose
   Pose2 truth;                ///< ground-truth pose
+  bool has_truth = true;      ///< false: the run has no ground truth (its columns are empty in trajectory.csv)
   std::int64_t goal = -1;     ///< current goal index (-1 before localisation)
   Pose2 goal_odom;            ///< the goal in the odometry frame
   std::int64_t nearest = -1;  ///< index of the teach node nearest the ground truth
@@ -177,6 +178,9 @@ struct SimRepeatResult {
   double best_score_p50 = 0.0;           ///< see best_rho_p50
   std::uint32_t laps = 1;                ///< laps asked for (--laps)
   std::uint32_t laps_completed = 0;      ///< laps completed (RepeatPipeline::laps_completed)
+  /// False for a run without ground truth (the robot): no XTE (null in result.json), the verdict
+  /// is the mission's and the progress its goals'.
+  bool has_truth = true;
 };
 
 /// A taught map with what the simulator needs to repeat it.
@@ -189,10 +193,19 @@ struct SimMap {
   std::uint64_t teach_seed = 1;        ///< teach seed
   std::vector<TrackSample> truth;      ///< groundtruth.csv
   std::vector<Pose2> node_truth;       ///< the ground-truth pose at each node's time (groundtruth.csv)
+
+  /// True for a map taught in the simulator (it has its world); false for one taught on the robot
+  /// or from a recording (load_repeat_map), which the live repeat runs on devices alone.
+  bool simulated() const noexcept { return !world.name.empty(); }
 };
 
 /// Loads a map made by sim_teach (errors name the file when it is not one).
 Result<SimMap> load_sim_map(const std::filesystem::path& dir);
+
+/// Loads a map for the live repeat: a simulator's map as load_sim_map does, or one taught on the
+/// robot or from a recording (no sim.yaml): its nodes and frames, no world, and ground truth only
+/// when its map.yaml names a groundtruth.csv (a recording's). Errors name the file.
+Result<SimMap> load_repeat_map(const std::filesystem::path& dir);
 
 /// Repeats a simulated teach with one method. The run directory `out` (created) gets
 /// trajectory.csv and corrections.csv streamed while the run goes (RunRecorder), and result.json

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -85,8 +86,10 @@ class ScoutLink {
 
   /// The newest odometry reading (stamped with the time its frame was received).
   OdometrySample odometry() const noexcept { return odom_; }
-  /// Odometry at t_us: the newest reading moved on by its velocity (camera frames between two
-  /// 50 Hz readings); the newest reading itself for times before it.
+  /// Odometry at t_us: after the newest reading, that reading moved on by its velocity (at most
+  /// the link timeout: camera frames between two 50 Hz readings); before it, interpolated between
+  /// the two readings around t_us (the last 5 s are kept: a camera's events arrive after the
+  /// readings of their time), the oldest kept before those.
   OdometrySample odometry_at(TimeUs t_us) const noexcept;
   /// True while 0x221 arrives within the link timeout.
   bool link_ok(TimeUs t_us) const noexcept;
@@ -111,6 +114,7 @@ class ScoutLink {
   bool reset_pending_ = false;
   OdometrySample odom_{};
   bool odom_started_ = false;
+  std::deque<OdometrySample> history_;  // the last readings (kHistory), for odometry_at() in the recent past
   std::optional<Odometry> last_wheels_;
   TimeUs last_wheels_us_ = -1;
 };
