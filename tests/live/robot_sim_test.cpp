@@ -7,6 +7,7 @@
 // XTE measured here from the simulator's truth, which the runtime never sees.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <fstream>
@@ -156,7 +157,12 @@ TEST(RobotSim, TheRobotRepeatsAMapWithoutGroundTruthThroughTheCameraAndTheDriver
   auto smoke = test::live_smoke_map();
   ASSERT_TRUE(smoke) << "could not teach the smoke world";
   RobotRun run;
-  auto map = load_repeat_map(robot_copy(*smoke, run.dir / "map"));
+  const fs::path map_dir = robot_copy(*smoke, run.dir / "map");
+  // Taught, say, with another bias_fo: the repeat starts with a warning that names it.
+  std::map<std::string, std::string> taught = evk4::describe(evk4::Biases{}, evk4::CameraSettings{}, "SIM0001", "sim");
+  taught["bias_fo"] = "-20";
+  ASSERT_TRUE(save_camera_settings(map_dir, taught).has_value());
+  auto map = load_repeat_map(map_dir);
   ASSERT_TRUE(map.has_value()) << map.error().message;
   ASSERT_FALSE(map->simulated());
   ASSERT_TRUE(map->truth.empty());
@@ -194,6 +200,10 @@ TEST(RobotSim, TheRobotRepeatsAMapWithoutGroundTruthThroughTheCameraAndTheDriver
   auto evaluator = RunEvaluator::make(smoke->truth);
   ASSERT_TRUE(evaluator.has_value());
   ASSERT_TRUE(stepper.start([l = run.repeat.get()] { return l->run(); }));
+  const auto& log = stepper.last().log;
+  EXPECT_TRUE(std::any_of(log.begin(), log.end(), [](const LogLine& l) {
+    return l.message == "the camera's settings differ from the map's (matching may suffer): bias_fo: -20 in the map, -35 now";
+  })) << (log.empty() ? "no log" : log.back().message);
   int ticks = 0;
   while (stepper.step() != nullptr && ++ticks < 3000) {
     const sim::SimTruth t = live.truth();
