@@ -232,6 +232,27 @@ TEST(Evk4LiveCamera, AFullRingRefusesBatchesAndCountsThem) {
   EXPECT_NE((*cam)->status().find("80 dropped"), std::string::npos) << (*cam)->status();
 }
 
+// A runtime that falls behind (it asks for an early time while the camera streams on) holds at
+// most the ring's capacity: the ring fills and refuses the camera's batches, counted.
+TEST(Evk4LiveCamera, ARuntimeThatFallsBehindHoldsBoundedMemoryAndCountsTheDrops) {
+  ManualClock clock;
+  Opener opener;
+  auto cam = LiveCamera::open(opener.fn(), "", CameraSettings{}, clock, small());
+  ASSERT_TRUE(cam.has_value());
+  std::vector<Event> out;
+  for (int i = 0; i < 100; ++i) {
+    clock.set(1'000 * (i + 1));
+    opener.last->on_events(batch(1'000 * i, 1'000));
+    (*cam)->take_until(0, out);  // the runtime is stuck at t = 0
+  }
+  EXPECT_TRUE(out.empty());
+  // At most 4096 wait on this side and 4096 in the ring; every other event was refused and counted.
+  for (int i = 0; i < 3; ++i) (*cam)->take_until(1'000'000, out);  // the runtime catches up
+  EXPECT_LE(out.size(), 2 * 4096u);
+  EXPECT_GT(out.size(), 4096u);
+  EXPECT_EQ((*cam)->dropped() + out.size(), 100'000u);
+}
+
 TEST(Evk4LiveCamera, AnUnpluggedCameraIsLookedForEverySecond) {
   ManualClock clock;
   clock.set(1'000'000);

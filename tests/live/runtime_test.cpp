@@ -91,8 +91,11 @@ TEST(Runtime, TeachesAndRepeatsOnCommandsAndRefusesWithReasons) {
   auto again = rt->post(TeachStartCommand{.map = "m2"});
   ASSERT_FALSE(again);  // one run at a time
   EXPECT_EQ(again.error().code, ErrorCode::state);
-  s = wait_for(*rt, 30.0, [](const RuntimeSnapshot& x) { return x.state == MissionState::teaching && x.nodes >= 15; });
+  // Bounded by wall time; it returns as soon as the teach has 15 nodes (about 4 s of the
+  // simulator, over 30 s under TSan).
+  s = wait_for(*rt, 120.0, [](const RuntimeSnapshot& x) { return x.state == MissionState::teaching && x.nodes >= 15; });
   ASSERT_EQ(s->state, MissionState::teaching) << s->reason;
+  ASSERT_GE(s->nodes, 15u) << "the teach did not reach 15 nodes in time";
   EXPECT_EQ(s->map, "m");
   EXPECT_TRUE(s->frame) << "a teach shows its newest node's frame";
   EXPECT_GT(s->event_rate_hz, 0.0);
@@ -117,7 +120,7 @@ TEST(Runtime, TeachesAndRepeatsOnCommandsAndRefusesWithReasons) {
   // repeat_start of it (from node 0, so that the test does not wait for the localisation creep),
   // then abort: the run directory has its outputs.
   ASSERT_TRUE(rt->post(RepeatStartCommand{.map = "m", .global_localisation = false}));
-  s = wait_for(*rt, 20.0, [](const RuntimeSnapshot& x) { return x.state == MissionState::repeating && x.match.has_value(); });
+  s = wait_for(*rt, 60.0, [](const RuntimeSnapshot& x) { return x.state == MissionState::repeating && x.match.has_value(); });
   ASSERT_EQ(s->state, MissionState::repeating) << s->reason;
   EXPECT_EQ(s->run, (dir / "runs" / "m-1").string());
   EXPECT_TRUE(s->frame);
@@ -145,7 +148,7 @@ TEST(Runtime, ShutdownDuringATeachKeepsTheMapComplete) {
   auto rt = make_runtime(dir, clock);
   ASSERT_TRUE(rt);
   ASSERT_TRUE(rt->post(TeachStartCommand{.map = "cut"}));
-  auto s = wait_for(*rt, 30.0, [](const RuntimeSnapshot& x) { return x.nodes >= 5; });
+  auto s = wait_for(*rt, 60.0, [](const RuntimeSnapshot& x) { return x.nodes >= 5; });
   ASSERT_GE(s->nodes, 5u) << s->reason;
   rt.reset();  // shutdown: the teach ends like teach_stop
   const MapReport report = validate_map(dir / "maps" / "cut");

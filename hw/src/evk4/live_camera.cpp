@@ -72,8 +72,11 @@ void LiveCamera::on_error(const std::string& why) {
 
 void LiveCamera::take_until(TimeUs t_us, std::vector<Event>& out) {
   if (device_) {
-    read_buf_.resize(1 << 16);
-    for (;;) {
+    // Out of the ring only what fits beside the events still waiting: a runtime that falls
+    // behind leaves the ring full, and the ring refuses (and counts) the camera's next batches,
+    // instead of this side growing without bound.
+    while (pending_.size() < options_.capacity_events) {
+      read_buf_.resize(std::min<std::size_t>(1 << 16, options_.capacity_events - pending_.size()));
       auto r = ring_->read_for(read_buf_, std::chrono::microseconds(0), nullptr);
       if (!r || r->status != ReadStatus::data) break;
       pending_.insert(pending_.end(), read_buf_.begin(), read_buf_.begin() + static_cast<std::ptrdiff_t>(r->events));
