@@ -43,7 +43,7 @@ struct LiveRepeatCli {
 
 // A Scout base's driver options and the camera's settings from the config, and a Scout base's
 // --can-log (refused for other bases).
-Result<void> with_scout(app::DeviceSpec& spec, const app::Config& config, const std::string& can_log) {
+Result<void> with_device_settings(app::DeviceSpec& spec, const app::Config& config, const std::string& can_log) {
   if (!can_log.empty() && spec.base != app::DeviceSpec::Base::scout_fake && spec.base != app::DeviceSpec::Base::scout)
     return fail(ErrorCode::invalid_argument, "--can-log " + can_log + ": only with a Scout base (--base scout:IFACE, scout-fake)");
   spec.scout = config.scout_options();
@@ -80,7 +80,7 @@ Result<std::unique_ptr<app::Devices>> repeat_devices(const std::string& source, 
                                                      const app::Config& config, const std::string& can_log, const Clock& clock) {
   auto spec = app::parse_devices(source, base);
   if (!spec) return std::unexpected(spec.error());
-  if (auto ok = with_scout(*spec, config, can_log); !ok) return std::unexpected(ok.error());
+  if (auto ok = with_device_settings(*spec, config, can_log); !ok) return std::unexpected(ok.error());
   return app::repeat_devices(*spec, map, opt, realtime, config.open_options(), &clock);
 }
 
@@ -163,7 +163,7 @@ int run_live_teach(const LiveTeachCli& o, const GlobalOptions& global) {
   if (!config) return report(config.error());
   auto spec = app::parse_devices(o.source, o.base);
   if (!spec) return report(spec.error());
-  if (auto ok = with_scout(*spec, *config, o.can_log); !ok) return report(ok.error());
+  if (auto ok = with_device_settings(*spec, *config, o.can_log); !ok) return report(ok.error());
   if (o.drive != "script" && o.drive != "teleop")
     return report({ErrorCode::invalid_argument, "--drive " + o.drive + ": expected script or teleop"});
   app::LiveTeachOptions opt;

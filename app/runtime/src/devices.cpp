@@ -228,11 +228,6 @@ RobotDevices::RobotDevices(std::unique_ptr<evk4::LiveCamera> camera, std::unique
   now_us_.store(clock_.now_us());
 }
 
-RobotDevices::~RobotDevices() {
-  base_.reset();  // sends zero first
-  camera_.reset();
-}
-
 Result<void> RobotDevices::step_to(TimeUs t_us, const EventSink& sink) {
   events_.clear();
   camera_->take_until(t_us, events_);

@@ -211,7 +211,6 @@ class RobotDevices final : public Devices {
   /// Over an open camera and base that both run on `clock`, which must outlive them; `name` is
   /// the base's interface for messages ("can0").
   RobotDevices(std::unique_ptr<evk4::LiveCamera> camera, std::unique_ptr<scout::ScoutBase> base, const Clock& clock, std::string name);
-  ~RobotDevices() override;
 
   Result<void> step_to(TimeUs t_us, const EventSink& sink) override;
   TimeUs now_us() const noexcept override { return now_us_.load(); }
@@ -230,7 +229,7 @@ class RobotDevices final : public Devices {
 
  private:
   std::unique_ptr<evk4::LiveCamera> camera_;
-  std::unique_ptr<scout::ScoutBase> base_;
+  std::unique_ptr<scout::ScoutBase> base_;  // after the camera: destroyed first, sending zero
   const Clock& clock_;
   std::string name_;
   std::atomic<TimeUs> now_us_{0};
