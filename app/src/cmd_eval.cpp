@@ -107,7 +107,7 @@ class Replay {
     if (pipe_.state() == MissionState::idle)
       if (auto ok = pipe_.start(*pose, t_us); !ok) return ok;
     // The recording is the base: the command is not driven, but the pipeline's rules run on it
-    // (global localisation gives up after creeping localise_max_m, as in a live run; the replay
+    // (global localisation gives up after creeping localise.max_creep_m, as in a live run; the replay
     // then tries again from where the recording is).
     (void)pipe_.command(OdometrySample{t_us, *pose, 0.0, 0.0}, t_us, to_seconds(dt_us));
     if (pipe_.refused()) {
@@ -361,6 +361,8 @@ int run_eval(const EvalOptions& opt, const GlobalOptions& global) {
   app::RepeatPipelineOptions po;
   po.method = p.window == FrameWindow::count ? app::RepeatMethod::event : app::RepeatMethod::event_time;
   po.speed_mps = std::min(c.control.speed_mps, c.control.limits.v_max_mps);
+  // Where a recording starts on the route is not known (and each retry is wherever it has got to).
+  po.prior = StartPrior::anywhere;
   app::MethodFrames frames;
   frames.events = map->frames;
   auto pipe = app::RepeatPipeline::make(*map, frames, c, po);

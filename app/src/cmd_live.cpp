@@ -36,6 +36,8 @@ struct LiveRepeatCli {
   double off_route_m = app::SimRepeatOptions{}.off_route_m;
   long long laps = 1;
   bool no_global = false;
+  std::string start_prior = "at-start";
+  long long start_node = -1;
   bool no_plots = false;
   bool force = false;
   bool realtime = false;
@@ -97,6 +99,7 @@ int run_live_repeat(const LiveRepeatCli& o, const GlobalOptions& global) {
   opt.run.speed_mps = o.speed;
   opt.run.max_duration_s = o.max_seconds;
   opt.run.global_localisation = !o.no_global;
+  if (auto ok = start_flags(o.start_prior, o.start_node, opt.run); !ok) return report(ok.error());
   opt.run.off_route_m = o.off_route_m;
   if (o.laps < 1 || o.laps > 1'000'000) return report({ErrorCode::invalid_argument, fmt::format("--laps {}: must be 1 to 1000000", o.laps)});
   opt.run.laps = static_cast<std::uint32_t>(o.laps);
@@ -255,6 +258,7 @@ void register_live(CLI::App& app, Registry& registry) {
   cmd->add_option("--laps", o->laps, "Times round a route that closes on itself (docs/repeat.md)")
       ->capture_default_str();
   cmd->add_flag("--no-global", o->no_global, "Start at node 0 without global localisation");
+  add_start_flags(*cmd, o->start_prior, o->start_node);
   cmd->add_option("--max-seconds", o->max_seconds, "Time budget in seconds (0: automatic)")->capture_default_str();
   cmd->add_flag("--no-plots", o->no_plots, "Do not draw the plots");
   cmd->add_flag("--force", o->force, "Replace an existing run directory");

@@ -84,6 +84,23 @@ Result<Pose2> parse_pose(const std::string& s) {
   return Pose2{v[0], v[1], wrap_angle(v[2] * kDegToRad)};
 }
 
+Result<void> start_flags(const std::string& prior, long long start_node, app::SimRepeatOptions& run) {
+  if (auto ok = parse_start_prior(prior, run.prior, run.prior_node); !ok)
+    return fail(ErrorCode::invalid_argument, "--start-prior: " + ok.error().message);
+  if (start_node >= 0) run.start_node = static_cast<std::size_t>(start_node);
+  return {};
+}
+
+void add_start_flags(CLI::App& cmd, std::string& prior, long long& start_node) {
+  cmd.add_option("--start-prior", prior,
+                 "Where the robot is believed to be: at-start (within localise.start_radius_m of the route's start), "
+                 "near:NODE, or anywhere (docs/repeat.md, Starting)")
+      ->capture_default_str();
+  cmd.add_option("--start-node", start_node,
+                 "Start at this node without localising (the operator's localise_at; a refusal names the best nodes)")
+      ->check(CLI::NonNegativeNumber);
+}
+
 namespace {
 
 struct CameraOptions {

@@ -70,6 +70,8 @@ struct RepeatCli {
   double off_route_m = app::SimRepeatOptions{}.off_route_m;
   long long laps = 1;
   bool no_global = false;
+  std::string start_prior = "at-start";
+  long long start_node = -1;
   bool no_plots = false;
   bool force = false;
 };
@@ -86,6 +88,7 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   opt.speed_mps = o.speed;
   opt.max_duration_s = o.max_seconds;
   opt.global_localisation = !o.no_global;
+  if (auto ok = start_flags(o.start_prior, o.start_node, opt); !ok) return report(ok.error());
   if (o.fixed_latency_us > 0) opt.latency = {false, o.fixed_latency_us};
   if (o.odom_scale > 0) opt.odom_scale = o.odom_scale;
   opt.off_route_m = o.off_route_m;
@@ -148,6 +151,7 @@ void register_sim_runs(CLI::App& sim, Registry& registry) {
   repeat->add_option("--laps", ro->laps, "Times round a route that closes on itself (docs/repeat.md)")
       ->capture_default_str();
   repeat->add_flag("--no-global", ro->no_global, "Start at node 0 without global localisation");
+  add_start_flags(*repeat, ro->start_prior, ro->start_node);
   repeat->add_option("--max-seconds", ro->max_seconds, "Time budget in simulated seconds (0: automatic)")->capture_default_str();
   repeat->add_flag("--no-plots", ro->no_plots, "Do not draw the plots");
   repeat->add_flag("--force", ro->force, "Replace an existing run directory");

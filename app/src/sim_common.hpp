@@ -24,6 +24,12 @@ Result<std::filesystem::path> worlds_dir();
 Result<sim::World> load_named_world(const std::string& arg);
 /// "X,Y,YAW_DEG" (metres, degrees) -> pose; the message names --pose.
 Result<Pose2> parse_pose(const std::string& s);
+
+/// --start-prior and --start-node of `sim repeat` and `repeat` into `run` (errors name the flag).
+/// start_node < 0: not given.
+Result<void> start_flags(const std::string& prior, long long start_node, app::SimRepeatOptions& run);
+/// Adds them to `cmd`.
+void add_start_flags(CLI::App& cmd, std::string& prior, long long& start_node);
 /// The devices of `--source` and `--base` for a live repeat of `map` (app/src/cmd_live.cpp): the
 /// simulator of the map's world, a recording (paced when `realtime`), or the robot on `clock`;
 /// a Scout base logs its CAN traffic to `can_log` (empty: nowhere).

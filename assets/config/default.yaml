@@ -54,6 +54,19 @@ baseline:
   rho_bar: 0.1  # along-path NCC threshold
   global_min_score: 0.3  # global localisation refuses below this NCC
   lost_score: 0.05  # below this best NCC the robot may be lost (our addition)
+# global localisation at the start and after lost, every method (docs/repeat.md, Starting)
+localise:
+  start_radius_m: 3  # at-start and near starts: hypotheses within this of the node, m, along the route (and in space on closed routes)
+  speed_mps: 0.15  # creep speed while localising (event methods), m/s
+  min_creep_m: 0.3  # creep at least this far before deciding (event methods), m
+  max_creep_m: 4  # creep at most this far while the hypotheses do not separate, then refuse (event methods), m
+  step_m: 0.02  # score one frame per this much creeping, m
+  margin: 0.02  # the best hypothesis must beat every rival by this mean score (at-start, near, relocalising)
+  anywhere_margin: 0.04  # ... by this when it starts anywhere (the whole route: more rivals, a higher best rival by chance)
+  exclusion_nodes: 3  # hypotheses this close to the best along the route are not its rivals, nodes
+  rival_distance_m: 1  # nor are those that put the robot this close to the best's place, m ...
+  rival_heading_deg: 45  # ... heading within this of it, degrees
+  gray_timeout_s: 2  # the NCC baselines (which do not creep) refuse after this long, s
 # controllers
 control:
   controller: smc  # smc (Nourizadeh, the paper's) or polar (Dall'Osto)

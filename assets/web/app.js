@@ -4,7 +4,7 @@
 "use strict";
 
 const $ = (id) => document.getElementById(id);
-const NEEDS_CONTROL = new Set(["teach_start", "repeat_start", "resume", "reset", "teleop", "set_param"]);
+const NEEDS_CONTROL = new Set(["teach_start", "repeat_start", "resume", "reset", "teleop", "set_param", "localise_at"]);
 const SERIES_SECONDS = 60;
 
 const page = {
@@ -107,9 +107,15 @@ function commandBody(name) {
   if (name === "teach_start") return { map: $("teach-map").value.trim(), teleop: $("teach-teleop").checked };
   if (name === "repeat_start")
     return { map: $("repeat-map").value, method: $("repeat-method").value, laps: Number($("repeat-laps").value),
-             global_localisation: $("repeat-global").checked };
+             global_localisation: $("repeat-global").checked, start: startPrior() };
   return {};
 }
+
+function startPrior() {
+  const v = $("repeat-start").value;
+  return v === "near" ? "near:" + Math.max(0, Math.floor(Number($("repeat-near").value) || 0)) : v;
+}
+$("repeat-start").addEventListener("change", () => { $("repeat-near").hidden = $("repeat-start").value !== "near"; });
 
 for (const b of document.querySelectorAll("button[data-cmd]"))
   b.addEventListener("click", () => send(b.dataset.cmd, commandBody(b.dataset.cmd)));
@@ -306,11 +312,58 @@ function updateFrames(s) {
     loadImage($("live"), "/api/live/frame.png?t=" + s.frame_us).finally(() => { frameLoading = false; });
     $("frame-t").textContent = "t = " + fmt(s.frame_us / 1e6, 2) + " s";
   }
+  updateLocalisation(s);
+  if (s.localisation) return;  // the stored frames are the hypotheses'
   const best = s.match && s.match.correction ? s.match.correction.best_node : -1;
   if (s.map && best >= 0 && best !== page.teachNode) {
     page.teachNode = best;
     loadImage($("teach"), "/api/maps/" + encodeURIComponent(s.map) + "/nodes/" + best + "/frame.png");
     $("teach-cap").textContent = "matched teach node " + best;
+  }
+}
+
+// Global localisation: how far it has crept, and the best hypotheses with their stored frames and
+// a button that starts the repeat there (localise_at), beside the live frame.
+function updateLocalisation(s) {
+  const l = s.localisation;
+  $("localisation").hidden = !l;
+  if (!l) { page.hypKey = ""; return; }
+  const frac = l.max_creep_m > 0 ? Math.min(1, l.crept_m / l.max_creep_m) : 0;
+  $("loc-bar").style.width = (100 * frac).toFixed(1) + "%";
+  $("loc-text").textContent = "localising (" + l.prior + " start, " + l.hypotheses + " hypotheses): " +
+      (l.max_creep_m > 0 ? "crept " + fmt(l.crept_m, 2) + " of at most " + fmt(l.max_creep_m, 1) + " m · " : "") +
+      l.frames + " frames · margin " + fmt(l.margin, 3) + " (needs " + fmt(l.margin_needed, 3) + ")";
+  $("loc-refused").hidden = !l.refused;
+  $("loc-refused").textContent = l.refused
+      ? "Not localised: the hypotheses did not separate. Compare the live frame with each stored frame; start where the robot is, or abort."
+      : "";
+  const key = s.map + "|" + l.best.map((h) => h.node).join(",");
+  const may = page.connected && page.you && s.allowed.includes("localise_at");
+  // While creeping the hypotheses move on a node every 20 cm: their frames are fetched again at most once a second.
+  if (key !== page.hypKey && (l.refused || !page.hypAt || Date.now() - page.hypAt > 1000)) {
+    page.hypKey = key;
+    page.hypAt = Date.now();
+    $("hypotheses").replaceChildren(...l.best.map((h, i) => {
+      const li = document.createElement("li");
+      const img = Object.assign(document.createElement("img"), { alt: "stored frame of node " + h.node });
+      loadImage(img, "/api/maps/" + encodeURIComponent(s.map) + "/nodes/" + h.node + "/frame.png");
+      const cap = Object.assign(document.createElement("div"), { className: "hyp-cap" });
+      const b = Object.assign(document.createElement("button"), { textContent: "Start at " + h.node });
+      b.dataset.node = h.node;
+      b.addEventListener("click", () => send("localise_at", { node: h.node }));
+      li.append(img, cap, b);
+      return li;
+    }));
+    if (l.best.length) {
+      loadImage($("teach"), "/api/maps/" + encodeURIComponent(s.map) + "/nodes/" + l.best[0].node + "/frame.png");
+      page.teachNode = -1;
+    }
+  }
+  $("teach-cap").textContent = l.best.length ? "best hypothesis: node " + l.best[0].node : "no hypothesis yet";
+  const items = $("hypotheses").children;
+  for (let i = 0; i < items.length && i < l.best.length; i++) {
+    items[i].querySelector(".hyp-cap").textContent = (i === 0 ? "best: " : "") + "node " + l.best[i].node + " · " + fmt(l.best[i].score, 3);
+    items[i].querySelector("button").disabled = !may;
   }
 }
 

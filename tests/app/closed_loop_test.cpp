@@ -6,6 +6,8 @@
 // latency, so the runs are deterministic.
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include "built_once.hpp"
 #include "temp_dir.hpp"
 
@@ -230,6 +232,7 @@ TEST_F(ClosedLoop, GlobalLocalisationFindsAStartPartWayAlongTheRoute) {
   opt.method = RepeatMethod::event;
   opt.global_localisation = true;
   opt.start = pose_part_way(*map_, k);
+  opt.prior = StartPrior::anywhere;  // the operator does not say where
   opt.max_duration_s = 3.0;  // the pick is made in the first fraction of a second
   const auto run = repeat("start 40 % along, event, 3 s", opt);
   const std::int64_t truth_node = true_node_at_localisation(run);
@@ -240,6 +243,44 @@ TEST_F(ClosedLoop, GlobalLocalisationFindsAStartPartWayAlongTheRoute) {
   ASSERT_GE(run.start_node, 0) << run.detail;
   ASSERT_GE(truth_node, 0);
   EXPECT_LE(std::abs(run.start_node - truth_node), 2);
+  // result.json's start check says the same: the node it truly stood at, and how far off.
+  EXPECT_LE(std::abs(run.start_node - run.start_truth_node), 2);
+  ASSERT_TRUE(run.start_error_m.has_value());
+  EXPECT_LT(*run.start_error_m, 0.5);
+  EXPECT_EQ(run.start_prior, "anywhere");
+  ASSERT_TRUE(run.start_fix.has_value());
+  EXPECT_EQ(run.start_fix->hypotheses, map_->map.nodes.size());
+}
+
+TEST_F(ClosedLoop, TheStartPriorDecidesWhereGlobalLocalisationLooks) {
+  std::size_t k = 0;
+  SimRepeatOptions opt;
+  opt.method = RepeatMethod::event;
+  opt.start = pose_part_way(*map_, k);
+  opt.max_duration_s = 40.0;  // creeping localise.max_creep_m (4 m) at 0.15 m/s takes 27 s
+  // at-start (the default): the robot is 40 % along, far from every hypothesis near the start.
+  const auto at_start = repeat("start 40 % along, at-start prior", opt);
+  EXPECT_EQ(at_start.start_node, -1) << at_start.detail;
+  EXPECT_EQ(at_start.evaluation.summary.failure_reason.value_or("none"), "not_localised");
+  EXPECT_NE(at_start.detail.find("not localised after creeping"), std::string::npos) << at_start.detail;
+  EXPECT_NE(at_start.detail.find("the best hypotheses: node "), std::string::npos) << at_start.detail;
+  EXPECT_NE(at_start.detail.find("localise_at"), std::string::npos) << at_start.detail;
+  // near the node it was put down at: it finds it.
+  opt.prior = StartPrior::near;
+  opt.prior_node = k;
+  opt.max_duration_s = 3.0;
+  const auto near = repeat("start 40 % along, near prior", opt);
+  ASSERT_GE(near.start_node, 0) << near.detail;
+  EXPECT_LE(std::abs(near.start_node - near.start_truth_node), 2);
+  EXPECT_EQ(near.start_prior, fmt::format("near:{}", k));
+  EXPECT_LT(near.start_fix->hypotheses, map_->map.nodes.size());
+  // The operator's word (--start-node, localise_at): it starts there without localising.
+  SimRepeatOptions told = opt;
+  told.start_node = k;
+  const auto at = repeat("start 40 % along, start node given", told);
+  EXPECT_EQ(at.start_node, static_cast<std::int64_t>(k));
+  EXPECT_FALSE(at.start_fix.has_value());
+  EXPECT_TRUE(at.start_prior.empty());
 }
 
 TEST_F(ClosedLoop, RepeatsToTheEndFromAStartPartWayAlongTheRoute) {
@@ -248,6 +289,7 @@ TEST_F(ClosedLoop, RepeatsToTheEndFromAStartPartWayAlongTheRoute) {
   opt.method = RepeatMethod::event;
   opt.global_localisation = true;
   opt.start = pose_part_way(*map_, k);
+  opt.prior = StartPrior::anywhere;
   const auto run = repeat("start 40 % along, event", opt);
   const std::int64_t truth_node = true_node_at_localisation(run);
   ASSERT_GE(run.start_node, 0) << run.detail;
@@ -261,11 +303,13 @@ TEST_F(ClosedLoop, GlobalLocalisationRefusesARobotOffTheRoute) {
   opt.method = RepeatMethod::event;
   opt.global_localisation = true;
   opt.start = Pose2{5.0, 20.0, 0.0};
+  opt.prior = StartPrior::anywhere;
   const auto run = repeat("off the route, event", opt);
   EXPECT_FALSE(run.evaluation.summary.success);
   EXPECT_EQ(run.start_node, -1);
-  EXPECT_NE(run.detail.find("global localisation failed"), std::string::npos) << run.detail;
-  EXPECT_EQ(run.evaluation.summary.failure_reason.value_or("none"), "lost");
+  EXPECT_NE(run.detail.find("not localised after creeping"), std::string::npos) << run.detail;
+  // A refusal is its own failure, told apart from losing the route.
+  EXPECT_EQ(run.evaluation.summary.failure_reason.value_or("none"), "not_localised");
 }
 
 }  // namespace

@@ -174,6 +174,7 @@ TEST_F(EvalCli, LocalisesLikeTheSteppedDriverOnTheSameFrames) {
   auto odom = app::read_odometry(d() / "repeat/odometry.csv");
   ASSERT_TRUE(odom) << odom.error().message;
   app::RepeatPipelineOptions po;
+  po.prior = StartPrior::anywhere;  // as evtr eval: where a recording starts is not known
   app::MethodFrames frames;
   frames.events = map->frames;
   const app::Config config;

@@ -36,10 +36,10 @@ struct VirtualRepeat {
   std::unique_ptr<Stepper> stepper;
 };
 
-std::unique_ptr<VirtualRepeat> start_repeat(const SimMap& map, LiveRepeatOptions o, const Config& config = {}) {
+std::unique_ptr<VirtualRepeat> start_repeat(const SimMap& map, LiveRepeatOptions o, const Config& config = {}, bool localise = false) {
   auto r = std::make_unique<VirtualRepeat>();
   r->stepper = std::make_unique<Stepper>(r->clock, o.control_rate_hz);
-  o.run.global_localisation = false;
+  o.run.global_localisation = localise;
   o.on_snapshot = r->stepper->hook();
   o.interrupt = r->stepper->interrupt();
   auto dev = repeat_sim_devices(map, o);
@@ -51,7 +51,7 @@ std::unique_ptr<VirtualRepeat> start_repeat(const SimMap& map, LiveRepeatOptions
   if (!live) return nullptr;
   r->live = std::move(*live);
   if (!r->stepper->start([l = r->live.get()] { return l->run(); })) return nullptr;
-  EXPECT_EQ(r->stepper->last().state, MissionState::repeating);
+  EXPECT_EQ(r->stepper->last().state, localise ? MissionState::localising : MissionState::repeating);
   return r;
 }
 
@@ -358,6 +358,52 @@ TEST_F(LiveSafety, ACommandNotAllowedIsRefusedWithTheReason) {
   for (const char* c : {"resume", "reset", "teleop", "teach_stop"})
     EXPECT_EQ(logged(s, std::string(c) + " refused: not allowed while repeating"), 1) << c;
   EXPECT_EQ(s.log.size(), 4u);
+}
+
+// A refused start with a front-end's operator (end_on_refusal off): the robot stops and waits,
+// localising, with the best hypotheses in the snapshot; localise_at starts the repeat there.
+TEST_F(LiveSafety, ARefusedStartWaitsForTheOperatorsLocaliseAt) {
+  Config config;
+  config.localise.margin = 1.0;        // no margin can be reached: it refuses ...
+  config.localise.max_creep_m = 0.4;   // ... after creeping 0.4 m
+  LiveRepeatOptions o;
+  o.end_on_refusal = false;
+  auto r = start_repeat(*map_, o, config, true);
+  ASSERT_TRUE(r);
+  Stepper& st = *r->stepper;
+  const RuntimeSnapshot* creeping = st.step_until([](const RuntimeSnapshot& s) { return s.localisation && s.localisation->frames > 3; }, 200, "creeping");
+  ASSERT_TRUE(creeping);
+  EXPECT_EQ(creeping->localisation->prior, "at-start");
+  EXPECT_GT(creeping->command.v_mps, 0.1);  // creeping
+  EXPECT_NEAR(creeping->localisation->max_creep_m, 0.4, 1e-12);
+  EXPECT_GT(creeping->localisation->hypotheses, 5u);
+  EXPECT_LT(creeping->localisation->hypotheses, map_->map.nodes.size());  // near the start only
+  const RuntimeSnapshot* refused = st.step_until([](const RuntimeSnapshot& s) { return s.localisation && s.localisation->refused; }, 400, "refused");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->state, MissionState::localising);
+  EXPECT_NE(refused->reason.find("waiting for the operator"), std::string::npos) << refused->reason;
+  EXPECT_NE(refused->reason.find("the best hypotheses: node "), std::string::npos) << refused->reason;
+  ASSERT_FALSE(refused->localisation->best.empty());
+  EXPECT_NE(std::find(refused->allowed.begin(), refused->allowed.end(), "localise_at"), refused->allowed.end());
+  EXPECT_NE(refused->frame, nullptr);  // the live frame to compare with the stored ones
+  // It brakes (at the acceleration limit) and stands still while it waits.
+  double v_before = refused->command.v_mps;
+  ASSERT_TRUE(st.steps(25, [&](const RuntimeSnapshot& s) {
+    EXPECT_EQ(s.state, MissionState::localising);
+    EXPECT_LE(s.command.v_mps, v_before + 1e-12);
+    v_before = s.command.v_mps;
+  }));
+  EXPECT_EQ(st.last().command.v_mps, 0.0);
+  // A node outside the map is refused with the reason; the best hypothesis starts the repeat.
+  r->live->post(LocaliseAtCommand{100000});
+  const std::uint32_t node = refused->localisation->best.front().node;
+  r->live->post(LocaliseAtCommand{node});
+  const RuntimeSnapshot* started = st.step_until([](const RuntimeSnapshot& s) { return s.state == MissionState::repeating; }, 20, "started");
+  ASSERT_TRUE(started);
+  EXPECT_FALSE(started->localisation.has_value());
+  EXPECT_GE(started->goal, static_cast<std::int64_t>(node));
+  EXPECT_EQ(logged(*started, "localise_at: node 100000 is not in the map"), 1);
+  ASSERT_TRUE(cruise(st));
 }
 
 }  // namespace

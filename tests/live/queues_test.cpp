@@ -107,7 +107,7 @@ TEST(Commands, AllowedFollowTheMission) {
   EXPECT_EQ(allowed_commands(S::paused), (std::vector<std::string>{"resume", "abort", "estop", "teleop", "set_param"}));
   EXPECT_EQ(allowed_commands(S::estop), (std::vector<std::string>{"estop", "reset", "set_param"}));
   EXPECT_EQ(allowed_commands(S::lost), (std::vector<std::string>{"resume", "abort", "estop", "teleop", "set_param"}));
-  EXPECT_EQ(allowed_commands(S::localising), (std::vector<std::string>{"abort", "estop", "set_param"}));
+  EXPECT_EQ(allowed_commands(S::localising), (std::vector<std::string>{"abort", "estop", "set_param", "localise_at"}));
   EXPECT_EQ(allowed_commands(S::fault), (std::vector<std::string>{"estop", "reset", "set_param"}));
   EXPECT_EQ(allowed_commands(S::teaching), (std::vector<std::string>{"abort", "estop", "teleop", "set_param", "teach_stop"}));
   EXPECT_EQ(allowed_commands(S::idle), (std::vector<std::string>{"estop", "teleop", "set_param", "teach_start", "repeat_start"}));

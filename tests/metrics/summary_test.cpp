@@ -21,6 +21,9 @@ TEST(Verdict, SuccessNeedsTheEndAndNoFailure) {
   EXPECT_EQ(judge({}).failure_reason, "incomplete");
   EXPECT_EQ(judge({.reached_end = true, .collided = true}).failure_reason, "collision");
   EXPECT_EQ(judge({.lost = true}).failure_reason, "lost");
+  // A refused start is its own reason, so tables tell it from losing the route.
+  EXPECT_EQ(judge({.not_localised = true}).failure_reason, "not_localised");
+  EXPECT_EQ(judge({.not_localised = true, .timed_out = true}).failure_reason, "not_localised");
   EXPECT_EQ(judge({.reached_end = true, .timed_out = true}).failure_reason, "timeout");
   EXPECT_EQ(judge({.aborted = true}).failure_reason, "aborted");
   // Several failures: the most serious.

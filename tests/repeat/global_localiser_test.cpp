@@ -5,10 +5,26 @@
 #include <cmath>
 #include <vector>
 
+#include <fmt/format.h>
+
 #include "evtr/repeat/global_localiser.hpp"
 
 namespace evtr {
 namespace {
+
+// A straight route along x, one node per 0.2 m, heading 0.
+std::vector<MapNode> line(std::size_t n) {
+  std::vector<MapNode> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = {static_cast<std::uint32_t>(i), 0, {0.2 * static_cast<double>(i), 0.0, 0.0}, NodeKind::normal};
+  return v;
+}
+
+// The matches of the nodes `g` asks for at `pose`, taken from a whole-map frame `all`.
+std::vector<CandidateMatch> pick(GlobalLocaliser& g, const Pose2& pose, const std::vector<CandidateMatch>& all) {
+  std::vector<CandidateMatch> m;
+  for (std::uint32_t node : g.nodes_for(pose)) m.push_back(all[node]);
+  return m;
+}
 
 std::vector<std::uint32_t> nodes(std::size_t n) {
   std::vector<std::uint32_t> v(n);
@@ -47,7 +63,7 @@ GlobalFix creep(GlobalLocaliser& g, std::size_t n, std::size_t start, double dis
     const Pose2 pose{s, 0.0, 0.0};
     if (!g.wants(pose)) continue;
     const auto at = start + static_cast<std::size_t>(std::llround(s / 0.2));
-    auto f = g.add(pose, frame_at(n, at, peak, floor, alias_shift, alias));
+    auto f = g.add(pose, pick(g, pose, frame_at(n, at, peak, floor, alias_shift, alias)));
     EXPECT_TRUE(f) << f.error().message;
     last = *f;
     if (last.status == FixStatus::localised) break;
@@ -56,7 +72,7 @@ GlobalFix creep(GlobalLocaliser& g, std::size_t n, std::size_t start, double dis
 }
 
 TEST(GlobalLocaliser, FindsTheStartNodeAfterTheMinimumCreep) {
-  auto g = GlobalLocaliser::make(nodes(50), 50, config());
+  auto g = GlobalLocaliser::make(nodes(50), line(50), config());
   ASSERT_TRUE(g);
   const GlobalFix f = creep(*g, 50, 12, 2.0, 0.7, 0.2);
   EXPECT_EQ(f.status, FixStatus::localised);
@@ -72,7 +88,7 @@ TEST(GlobalLocaliser, FindsTheStartNodeAfterTheMinimumCreep) {
 }
 
 TEST(GlobalLocaliser, KeepsCreepingBeforeTheMinimumDistance) {
-  auto g = GlobalLocaliser::make(nodes(50), 50, config());
+  auto g = GlobalLocaliser::make(nodes(50), line(50), config());
   ASSERT_TRUE(g);
   const GlobalFix f = creep(*g, 50, 5, 0.2, 0.9, 0.1);
   EXPECT_EQ(f.status, FixStatus::creeping);
@@ -80,10 +96,10 @@ TEST(GlobalLocaliser, KeepsCreepingBeforeTheMinimumDistance) {
 }
 
 TEST(GlobalLocaliser, OnlyScoresOneFramePerStep) {
-  auto g = GlobalLocaliser::make(nodes(10), 10, config());
+  auto g = GlobalLocaliser::make(nodes(10), line(10), config());
   ASSERT_TRUE(g);
   EXPECT_TRUE(g->wants({0.0, 0.0, 0.0}));
-  ASSERT_TRUE(g->add({0.0, 0.0, 0.0}, frame_at(10, 0, 0.5, 0.1)));
+  ASSERT_TRUE(g->add({0.0, 0.0, 0.0}, pick(*g, {0.0, 0.0, 0.0}, frame_at(10, 0, 0.5, 0.1))));
   EXPECT_FALSE(g->wants({0.018, 0.0, 0.0}));
   EXPECT_TRUE(g->wants({0.0, 0.0191, 0.0}));  // distance, in any direction
   EXPECT_NEAR(g->crept_m({0.0, 0.03, 0.0}), 0.03, 1e-12);
@@ -94,7 +110,7 @@ TEST(GlobalLocaliser, OnlyScoresOneFramePerStep) {
 
 TEST(GlobalLocaliser, RefusesAnAliasThatScoresAsWell) {
   // A wall that repeats every 24 nodes: the frame at node k looks as much like node k + 24.
-  auto g = GlobalLocaliser::make(nodes(60), 60, config());
+  auto g = GlobalLocaliser::make(nodes(60), line(60), config());
   ASSERT_TRUE(g);
   const GlobalFix f = creep(*g, 60, 3, 2.0, 0.6, 0.2, 24, 0.595);
   EXPECT_EQ(f.status, FixStatus::not_distinct);
@@ -102,21 +118,21 @@ TEST(GlobalLocaliser, RefusesAnAliasThatScoresAsWell) {
   EXPECT_EQ(f.runner_up_node, f.node + 24);
   EXPECT_NE(f.describe().find("not distinct (margin"), std::string::npos) << f.describe();
   // A clearly weaker alias is no rival.
-  auto h = GlobalLocaliser::make(nodes(60), 60, config());
+  auto h = GlobalLocaliser::make(nodes(60), line(60), config());
   ASSERT_TRUE(h);
   EXPECT_EQ(creep(*h, 60, 3, 2.0, 0.6, 0.2, 24, 0.5).status, FixStatus::localised);
 }
 
 TEST(GlobalLocaliser, NeighboursAreNotRivals) {
   // The frame scores almost as well against the next nodes (it is between them): no refusal.
-  auto g = GlobalLocaliser::make(nodes(40), 40, config());
+  auto g = GlobalLocaliser::make(nodes(40), line(40), config());
   ASSERT_TRUE(g);
   const GlobalFix f = creep(*g, 40, 10, 2.0, 0.6, 0.2, 2, 0.599);
   EXPECT_EQ(f.status, FixStatus::localised);
 }
 
 TEST(GlobalLocaliser, RefusesBelowTheMinimumScore) {
-  auto g = GlobalLocaliser::make(nodes(40), 40, config());
+  auto g = GlobalLocaliser::make(nodes(40), line(40), config());
   ASSERT_TRUE(g);
   const GlobalFix f = creep(*g, 40, 10, 2.0, 0.25, 0.05);
   EXPECT_EQ(f.status, FixStatus::below_min_score);
@@ -124,7 +140,7 @@ TEST(GlobalLocaliser, RefusesBelowTheMinimumScore) {
 }
 
 TEST(GlobalLocaliser, RefusesTheEndOfAnOpenRoute) {
-  auto g = GlobalLocaliser::make(nodes(20), 20, config());
+  auto g = GlobalLocaliser::make(nodes(20), line(20), config());
   ASSERT_TRUE(g);
   const GlobalFix f = creep(*g, 20, 18, 0.6, 0.7, 0.1);
   EXPECT_EQ(f.status, FixStatus::end_of_route);
@@ -134,7 +150,7 @@ TEST(GlobalLocaliser, RefusesTheEndOfAnOpenRoute) {
 TEST(GlobalLocaliser, WrapsAroundAClosedRoute) {
   GlobalLocaliserConfig c = config();
   c.circular = true;
-  auto g = GlobalLocaliser::make(nodes(20), 20, c);
+  auto g = GlobalLocaliser::make(nodes(20), line(20), c);
   ASSERT_TRUE(g);
   // Starting at node 18 and creeping 0.6 m (3 nodes) on a loop: the robot is at node 1.
   GlobalFix last;
@@ -143,7 +159,7 @@ TEST(GlobalLocaliser, WrapsAroundAClosedRoute) {
     const Pose2 pose{s, 0.0, 0.0};
     if (!g->wants(pose)) continue;
     const std::size_t at = (18 + static_cast<std::size_t>(std::llround(s / 0.2))) % 20;
-    auto f = g->add(pose, frame_at(20, at, 0.7, 0.1));
+    auto f = g->add(pose, pick(*g, pose, frame_at(20, at, 0.7, 0.1)));
     ASSERT_TRUE(f);
     last = *f;
     if (last.status == FixStatus::localised) break;
@@ -156,17 +172,20 @@ TEST(GlobalLocaliser, ASubsetOfNodesNamesMapNodes) {
   // Relocalisation: a window of nodes 30..40 of a 100-node map.
   std::vector<std::uint32_t> window;
   for (std::uint32_t i = 30; i <= 40; ++i) window.push_back(i);
-  auto g = GlobalLocaliser::make(window, 100, config());
+  auto g = GlobalLocaliser::make(window, line(100), config());
   ASSERT_TRUE(g);
   GlobalFix last;
   for (int i = 0; i <= 50; ++i) {
     const double s = i * 0.02;
     const Pose2 pose{s, 0.0, 0.0};
     if (!g->wants(pose)) continue;
-    std::vector<CandidateMatch> m(window.size());
-    for (auto& x : m) x.score = 0.1;
-    const std::size_t at = 2 + static_cast<std::size_t>(std::llround(s / 0.2));  // node 32 + crept
-    if (at < m.size()) m[at].score = 0.6;
+    const std::size_t crept = static_cast<std::size_t>(std::llround(s / 0.2));
+    // Matched: the window shifted by the nodes crept (each hypothesis's node now).
+    const auto want = g->nodes_for(pose);
+    ASSERT_EQ(want.size(), window.size());
+    EXPECT_EQ(want.front(), 30u + crept);
+    std::vector<CandidateMatch> m(want.size());
+    for (std::size_t k = 0; k < want.size(); ++k) m[k].score = want[k] == 32u + crept ? 0.6 : 0.1;
     auto f = g->add(pose, m);
     ASSERT_TRUE(f);
     last = *f;
@@ -177,21 +196,98 @@ TEST(GlobalLocaliser, ASubsetOfNodesNamesMapNodes) {
 }
 
 TEST(GlobalLocaliser, BadInputsAreErrors) {
-  EXPECT_FALSE(GlobalLocaliser::make({}, 10, config()));
-  EXPECT_FALSE(GlobalLocaliser::make({3, 12}, 10, config()));
+  EXPECT_FALSE(GlobalLocaliser::make({}, line(10), config()));
+  EXPECT_FALSE(GlobalLocaliser::make({3, 12}, line(10), config()));
   GlobalLocaliserConfig c = config();
   c.node_spacing_m = 0.0;
-  auto bad = GlobalLocaliser::make(nodes(5), 5, c);
+  auto bad = GlobalLocaliser::make(nodes(5), line(5), c);
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.error().message.find("node_spacing_m"), std::string::npos);
   c = config();
   c.margin = -0.1;
-  EXPECT_FALSE(GlobalLocaliser::make(nodes(5), 5, c));
-  auto g = GlobalLocaliser::make(nodes(5), 5, config());
+  EXPECT_FALSE(GlobalLocaliser::make(nodes(5), line(5), c));
+  auto g = GlobalLocaliser::make(nodes(5), line(5), config());
   ASSERT_TRUE(g);
+  auto unprepared = g->add({0.0, 0.0, 0.0}, frame_at(5, 0, 0.5, 0.1));
+  ASSERT_FALSE(unprepared);
+  EXPECT_NE(unprepared.error().message.find("needs nodes_for()"), std::string::npos);
+  (void)g->nodes_for({0.0, 0.0, 0.0});
   auto wrong = g->add({0.0, 0.0, 0.0}, frame_at(4, 0, 0.5, 0.1));
   ASSERT_FALSE(wrong);
-  EXPECT_NE(wrong.error().message.find("5 candidates but 4 matches"), std::string::npos);
+  EXPECT_NE(wrong.error().message.find("5 nodes to match but 4 matches"), std::string::npos);
+}
+
+TEST(GlobalLocaliser, AHypothesisInTheSamePlaceIsNoRival) {
+  // The route comes back: nodes 24..39 lie 0.3 m beside nodes 0..15, heading the same way.
+  auto route = line(40);
+  for (std::size_t i = 24; i < 40; ++i) route[i].T_odom_base = {0.2 * static_cast<double>(i - 24), 0.3, 0.0};  // beside 0..15
+  auto g = GlobalLocaliser::make(nodes(40), route, config());
+  ASSERT_TRUE(g);
+  // A frame at node k scores as well against node k + 24 (the same place): no rival, so it starts.
+  const GlobalFix f = creep(*g, 40, 2, 2.0, 0.6, 0.2, 24, 0.6);
+  EXPECT_EQ(f.status, FixStatus::localised) << f.describe();
+  // With no distance allowed, the same aliases are rivals and it refuses.
+  GlobalLocaliserConfig c = config();
+  c.rival_distance_m = 0.0;
+  auto h = GlobalLocaliser::make(nodes(40), route, c);
+  ASSERT_TRUE(h);
+  EXPECT_EQ(creep(*h, 40, 2, 2.0, 0.6, 0.2, 24, 0.6).status, FixStatus::not_distinct);
+  // The same place heading the other way is somewhere else.
+  for (std::size_t i = 24; i < 40; ++i) route[i].T_odom_base.yaw_rad = 3.14159;
+  auto k = GlobalLocaliser::make(nodes(40), route, config());
+  ASSERT_TRUE(k);
+  EXPECT_EQ(creep(*k, 40, 2, 2.0, 0.6, 0.2, 24, 0.6).status, FixStatus::not_distinct);
+}
+
+TEST(GlobalLocaliser, ListsTheBestHypothesesApart) {
+  auto g = GlobalLocaliser::make(nodes(60), line(60), config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 60, 3, 2.0, 0.6, 0.2, 24, 0.595);
+  ASSERT_GE(f.top_count, 2u);
+  EXPECT_EQ(f.top[0].node, f.node);
+  EXPECT_EQ(f.top[1].node, f.node + 24);
+  EXPECT_NEAR(f.top[0].score, f.score, 1e-12);
+  for (std::size_t i = 1; i < f.top_count; ++i) EXPECT_LE(f.top[i].score, f.top[i - 1].score + 1e-12);
+  EXPECT_NE(f.describe_top().find(fmt::format("node {} (", f.node + 24)), std::string::npos) << f.describe_top();
+  EXPECT_EQ(f.hypotheses, 60u);
+}
+
+TEST(StartPrior, AtStartIsTheNodesWithinTheRadiusAlongTheRoute) {
+  const auto route = line(50);
+  auto a = prior_hypotheses(route, StartPrior::at_start, 17, 1.0, false, 0.0);  // at-start ignores the node
+  ASSERT_TRUE(a);
+  EXPECT_EQ(*a, (std::vector<std::uint32_t>{0, 1, 2, 3, 4, 5}));
+  auto n = prior_hypotheses(route, StartPrior::near, 20, 0.41, false, 0.0);
+  ASSERT_TRUE(n);
+  EXPECT_EQ(*n, (std::vector<std::uint32_t>{18, 19, 20, 21, 22}));
+  auto all = prior_hypotheses(route, StartPrior::anywhere, 0, 0.0, false, 0.0);
+  ASSERT_TRUE(all);
+  EXPECT_EQ(all->size(), 50u);
+  // A closed route: around the loop from the last node (0.2 m closing step) and in space.
+  auto loop = prior_hypotheses(route, StartPrior::at_start, 0, 0.41, true, 0.2);
+  ASSERT_TRUE(loop);
+  EXPECT_EQ(*loop, (std::vector<std::uint32_t>{0, 1, 2, 48, 49}));
+  EXPECT_FALSE(prior_hypotheses(route, StartPrior::near, 50, 1.0, false, 0.0));
+  EXPECT_FALSE(prior_hypotheses({}, StartPrior::anywhere, 0, 1.0, false, 0.0));
+  EXPECT_FALSE(prior_hypotheses(route, StartPrior::at_start, 0, -1.0, false, 0.0));
+}
+
+TEST(StartPrior, ParsesTheThreeForms) {
+  StartPrior p{};
+  std::size_t node = 9;
+  ASSERT_TRUE(parse_start_prior("at-start", p, node));
+  EXPECT_EQ(p, StartPrior::at_start);
+  EXPECT_EQ(node, 0u);
+  ASSERT_TRUE(parse_start_prior("near:123", p, node));
+  EXPECT_EQ(p, StartPrior::near);
+  EXPECT_EQ(node, 123u);
+  ASSERT_TRUE(parse_start_prior("anywhere", p, node));
+  EXPECT_EQ(p, StartPrior::anywhere);
+  for (const char* bad : {"", "near:", "near:-1", "near:1x", "start", "near 3"}) {
+    auto r = parse_start_prior(bad, p, node);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_NE(r.error().message.find("at-start, anywhere or near:NODE"), std::string::npos);
+  }
 }
 
 }  // namespace

@@ -96,7 +96,7 @@ TEST(Gui, ScriptErrorsNameTheLine) {
   EXPECT_EQ((*ok)[3].arg, "a b.png");
 }
 
-std::unique_ptr<app::Runtime> smoke_runtime(const test::TempDir& dir, const Clock& clock) {
+std::unique_ptr<app::Runtime> smoke_runtime(const test::TempDir& dir, const Clock& clock, const app::Config& config = {}) {
   auto world = sim::load_world(fs::path(EVTR_SOURCE_DIR) / "assets/worlds/smoke.yaml");
   EXPECT_TRUE(world) << (world ? "" : world.error().message);
   if (!world) return nullptr;
@@ -106,7 +106,7 @@ std::unique_ptr<app::Runtime> smoke_runtime(const test::TempDir& dir, const Cloc
   ro.maps = dir / "maps";
   ro.runs = dir / "runs";
   ro.teach.sync = false;
-  auto rt = app::Runtime::make(app::Config{}, std::move(ro), clock);
+  auto rt = app::Runtime::make(config, std::move(ro), clock);
   EXPECT_TRUE(rt) << (rt ? "" : rt.error().message);
   return rt ? std::move(*rt) : nullptr;
 }
@@ -289,6 +289,70 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   EXPECT_LE(static_cast<double>(frames) / wall_s, 64.0) << frames << " frames in " << wall_s << " s";
   const cv::Mat img = cv::imread((dir / "end.png").string(), cv::IMREAD_COLOR);
   EXPECT_EQ(img.cols, 1280);
+  rt->shutdown();
+}
+
+// A refused start in the GUI: the localisation bar, the hypotheses with their stored frames beside
+// the live frame, and "Start at node N" (localise_at) starts the repeat there.
+TEST(Gui, ARefusedStartShowsTheHypothesesAndStartsWhereTheOperatorSays) {
+  test::Xvfb x;
+  if (x.display().empty()) GTEST_SKIP() << x.why();
+  ::setenv("DISPLAY", x.display().c_str(), 1);
+  test::TempDir dir;
+  SteadyClock clock;
+  app::Config config;
+  config.localise.margin = 1.0;       // no margin is reachable: it refuses ...
+  config.localise.max_creep_m = 0.5;  // ... after 0.5 m of creeping
+  auto rt = smoke_runtime(dir, clock, config);
+  ASSERT_TRUE(rt);
+  auto script = parse_script(R"(
+    click Start teach
+    until state teaching 10
+    press w
+    until nodes 6 15
+    release w
+    frames 3
+    click Stop teach
+    until state idle 10
+    click Start repeat
+    until state localising 20
+    wait 5
+    screenshot )" + (dir / "refused.png").string() + R"(
+    click start hypothesis 1
+    until state repeating 10
+    click E-STOP
+    until state estop 5
+)",
+                             "test");
+  ASSERT_TRUE(script) << script.error().message;
+  GuiOptions o;
+  o.script = std::move(*script);
+  o.devices = "--source sim:smoke --base sim";
+  bool saw_refused = false, saw_button = false, saw_hypothesis_frame = false, saw_repeating_after = false;
+  std::string first_node;
+  o.on_frame = [&](const FrameReport& f) {
+    const auto& s = *f.snapshot;
+    if (s.localisation && s.localisation->refused) saw_refused = true;
+    for (const ItemReport& i : f.items) {
+      if (i.label == "start hypothesis 1" && i.enabled && saw_refused) saw_button = true, first_node = i.text;
+      if (i.label == "matched node" && s.localisation && !s.localisation->best.empty() && !i.text.empty())
+        saw_hypothesis_frame = saw_hypothesis_frame || i.text == std::to_string(s.localisation->best.front().node);
+    }
+    if (saw_button && s.state == MissionState::repeating) saw_repeating_after = true;
+    return f.frame < 5000;
+  };
+  auto ran = run_gui(*rt, o);
+  ASSERT_TRUE(ran) << ran.error().message;
+  EXPECT_TRUE(saw_refused);
+  EXPECT_TRUE(saw_button) << "no enabled 'Start at node N' after the refusal";
+  EXPECT_TRUE(saw_hypothesis_frame) << "the stored frame beside the live one is not the best hypothesis's";
+  EXPECT_TRUE(saw_repeating_after);
+  EXPECT_FALSE(first_node.empty());
+  EXPECT_EQ(rt->snapshot()->state, MissionState::estop);
+  const cv::Mat img = cv::imread((dir / "refused.png").string(), cv::IMREAD_COLOR);
+  EXPECT_EQ(img.cols, 1280);
+  std::error_code ec;
+  fs::copy_file(dir / "refused.png", fs::path(EVTR_BINARY_DIR) / "screenshots" / "gui-refused-start.png", fs::copy_options::overwrite_existing, ec);
   rt->shutdown();
 }
 

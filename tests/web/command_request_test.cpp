@@ -46,14 +46,23 @@ void expect_400(std::string_view name, std::string_view body, std::string_view f
 TEST(CommandRequest, EveryNameParsesToItsCommand) {
   const std::map<std::string_view, std::string_view> bodies = {
       {"teach_start", R"({"map": "smoke"})"}, {"repeat_start", R"({"map": "smoke"})"},
-      {"teleop", R"({"v_mps": 0.1, "w_radps": 0})"}, {"set_param", R"({"key": "repeat.g_theta", "value": "0.004"})"}};
-  ASSERT_EQ(api_command_names().size(), 12u);
+      {"teleop", R"({"v_mps": 0.1, "w_radps": 0})"}, {"set_param", R"({"key": "repeat.g_theta", "value": "0.004"})"},
+      {"localise_at", R"({"node": 3})"}};
+  ASSERT_EQ(api_command_names().size(), 13u);
   for (const std::string_view name : api_command_names()) {
     const auto it = bodies.find(name);
     auto r = parse_command(name, it == bodies.end() ? "" : it->second);
     ASSERT_TRUE(r.has_value()) << name << ": " << r.error().message;
     EXPECT_EQ(api_command_name(*r), name);
   }
+}
+
+TEST(CommandRequest, LocaliseAtNamesANode) {
+  EXPECT_EQ(runtime_command<app::LocaliseAtCommand>(parse_command("localise_at", R"({"node": 17})")).node, 17u);
+  expect_400("localise_at", "", "node", "missing field 'node'");
+  expect_400("localise_at", R"({"node": -1})", "node", "must be an integer from 0");
+  expect_400("localise_at", R"({"node": 1.5})", "node", "must be an integer from 0");
+  expect_400("localise_at", R"({"node": 3, "x": 1})", "x", "unknown field 'x'");
 }
 
 TEST(CommandRequest, EmptyOrBlankBodyIsAnEmptyObject) {
@@ -86,6 +95,11 @@ TEST(CommandRequest, RepeatStartDefaultsAndEveryField) {
   EXPECT_EQ(d.laps, defaults.laps);
   EXPECT_EQ(d.global_localisation, defaults.global_localisation);
   EXPECT_EQ(d.speed_mps, defaults.speed_mps);
+  EXPECT_EQ(d.start, "at-start");
+  EXPECT_EQ(runtime_command<app::RepeatStartCommand>(parse_command("repeat_start", R"({"map": "m", "start": "near:42"})")).start, "near:42");
+  EXPECT_EQ(runtime_command<app::RepeatStartCommand>(parse_command("repeat_start", R"({"map": "m", "start": "anywhere"})")).start, "anywhere");
+  expect_400("repeat_start", R"({"map": "m", "start": "near:x"})", "start", "at-start, anywhere or near:NODE");
+  expect_400("repeat_start", R"({"map": "m", "start": 3})", "start", "must be a string");
   auto c = runtime_command<app::RepeatStartCommand>(parse_command(
       "repeat_start",
       R"({"map": "loop-20m", "method": "event-time", "seed": 18446744073709551615, "laps": 1000000, "global_localisation": false, "speed_mps": 0.75})"));
@@ -269,10 +283,12 @@ TEST(CommandRequest, WhichCommandsNeedControl) {
   const std::map<std::string_view, bool> expected = {
       {"teach_start", true}, {"teach_stop", false}, {"repeat_start", true}, {"pause", false},
       {"resume", true},      {"abort", false},      {"estop", false},       {"reset", true},
-      {"teleop", true},      {"set_param", true},   {"take_control", false}, {"release_control", false}};
+      {"teleop", true},      {"set_param", true},   {"take_control", false}, {"release_control", false},
+      {"localise_at", true}};
   const std::map<std::string_view, std::string_view> bodies = {
       {"teach_start", R"({"map": "m"})"}, {"repeat_start", R"({"map": "m"})"},
-      {"teleop", R"({"v_mps": 0, "w_radps": 0})"}, {"set_param", R"({"key": "a.b", "value": 1})"}};
+      {"teleop", R"({"v_mps": 0, "w_radps": 0})"}, {"set_param", R"({"key": "a.b", "value": 1})"},
+      {"localise_at", R"({"node": 4})"}};
   for (const std::string_view name : api_command_names()) {
     const auto body = bodies.find(name);
     auto c = parse_command(name, body == bodies.end() ? "" : body->second);

@@ -101,6 +101,7 @@ class GuiApp {
   void teach_panel();
   void map_panel();
   void repeat_panel();
+  void localisation_block(const app::LocalisationSnapshot& l);
   void parameters_panel();
   void log_panel();
   void status_bar();
@@ -164,6 +165,9 @@ class GuiApp {
   int laps_ = 1;
   float speed_mps_ = 0.0f;
   bool global_localisation_ = true;
+  int start_prior_ = 0;     // kStartPriors: at-start, near, anywhere
+  int near_node_ = 0;       // the node of "near"
+  int shown_hypothesis_ = 0;  // which of the snapshot's best hypotheses the stored-frame image shows
   int seed_ = 2;
   Texture live_tex_;
   const BinaryFrame* live_tex_for_ = nullptr;

@@ -22,6 +22,8 @@ const ImVec4 kGreen{0.35f, 0.85f, 0.45f, 1.0f};
 const ImVec4 kAmber{1.0f, 0.75f, 0.2f, 1.0f};
 const ImVec4 kGrey{0.6f, 0.6f, 0.65f, 1.0f};
 constexpr const char* kMethods[] = {"event", "event-time", "odom"};
+// Where the robot is believed to be when a repeat starts (docs/repeat.md, "Starting").
+constexpr const char* kStartPriors[] = {"at start", "near node", "anywhere"};
 
 ImVec4 state_colour(MissionState s) {
   switch (s) {
@@ -364,6 +366,17 @@ void GuiApp::repeat_panel() {
   ImGui::SameLine();
   ImGui::Checkbox("global localisation", &global_localisation_);
   note_item("global localisation", true);
+  ImGui::SetNextItemWidth(110);
+  ImGui::Combo("start", &start_prior_, kStartPriors, 3);
+  note_item("start", true, kStartPriors[start_prior_]);
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("where the robot is: at the route's start (within localise.start_radius_m), near a node, or anywhere");
+  if (start_prior_ == 1) {
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(90);
+    if (ImGui::InputInt("node##near", &near_node_, 1)) near_node_ = std::max(0, near_node_);
+    note_item("node##near", true, std::to_string(near_node_));
+  }
   if (button("Start repeat", may && allowed("repeat_start") && !selected_map_.empty())) {
     app::RepeatStartCommand c;
     c.map = selected_map_;
@@ -372,6 +385,7 @@ void GuiApp::repeat_panel() {
     c.laps = static_cast<std::uint32_t>(laps_);
     c.global_localisation = global_localisation_;
     c.speed_mps = std::max(0.0, static_cast<double>(speed_mps_));
+    c.start = start_prior_ == 0 ? "at-start" : start_prior_ == 2 ? "anywhere" : fmt::format("near:{}", near_node_);
     post(c);
   }
   ImGui::SameLine();
@@ -401,7 +415,11 @@ void GuiApp::repeat_panel() {
   // The best candidate: Correction::best_node is a node id; its index in the window.
   std::int64_t best = -1;
   std::size_t best_index = SIZE_MAX;
-  if (s.match) {
+  const bool hypotheses = s.localisation && !s.localisation->best.empty();
+  if (hypotheses) {
+    shown_hypothesis_ = std::clamp(shown_hypothesis_, 0, static_cast<int>(s.localisation->best.size()) - 1);
+    best = s.localisation->best[static_cast<std::size_t>(shown_hypothesis_)].node;
+  } else if (s.match && s.state != MissionState::localising) {
     for (std::size_t j = 0; j < s.match->nodes.size(); ++j)
       if (s.match->nodes[j] == s.match->correction.best_node) best_index = j;
     if (best_index != SIZE_MAX) best = s.match->nodes[best_index];
@@ -417,11 +435,18 @@ void GuiApp::repeat_panel() {
   ImGui::EndGroup();
   ImGui::SameLine();
   ImGui::BeginGroup();
-  if (best >= 0) ImGui::Text("matched teach frame: node %lld", static_cast<long long>(best));
+  if (hypotheses) ImGui::Text("hypothesis %d: stored frame of node %lld", shown_hypothesis_ + 1, static_cast<long long>(best));
+  else if (best >= 0) ImGui::Text("matched teach frame: node %lld", static_cast<long long>(best));
   else ImGui::TextUnformatted("matched teach frame");
   note_item("matched node", true, best >= 0 ? std::to_string(best) : std::string());
   image_or_placeholder(teach_tex_, best >= 0 && teach_tex_for_ == best && map != nullptr, img, map || best < 0 ? "no match yet" : "loading map");
   ImGui::EndGroup();
+
+  if (s.localisation) {
+    localisation_block(*s.localisation);
+    ImGui::End();
+    return;
+  }
 
   // Every candidate's correlation curve, the chosen peak as a vertical line.
   PlotSpec corr;
@@ -500,6 +525,53 @@ void GuiApp::repeat_panel() {
     ImGui::TextDisabled(map && map->truth ? "cross-track error: when a repeat runs" : "cross-track error: simulator maps only");
   }
   ImGui::End();
+}
+
+// Global localisation while a repeat starts: how far it has crept, and the best hypotheses, each
+// with its stored frame (shown above beside the live frame) and a button that starts there.
+void GuiApp::localisation_block(const app::LocalisationSnapshot& l) {
+  const float frac = l.max_creep_m > 0.0 ? static_cast<float>(std::clamp(l.crept_m / l.max_creep_m, 0.0, 1.0)) : 0.0f;
+  const std::string overlay =
+      l.max_creep_m > 0.0 ? fmt::format("localising ({} start, {} hypotheses): crept {:.2f} of at most {:.1f} m", l.prior,
+                                        l.hypotheses, l.crept_m, l.max_creep_m)
+                          : fmt::format("localising ({} start, {} hypotheses)", l.prior, l.hypotheses);
+  ImGui::ProgressBar(frac, {-1, 0}, overlay.c_str());
+  note_item("localisation progress", true, overlay);
+  if (l.refused) {
+    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4{1.0f, 0.7f, 0.3f, 1.0f});
+    ImGui::TextWrapped("Not localised: the hypotheses did not separate (margin %.3f < %.3f). Compare the live frame with each "
+                       "stored frame; start where the robot is, or abort.", l.margin, l.margin_needed);
+    ImGui::PopStyleColor();
+  } else {
+    ImGui::Text("%d frames scored, margin %.3f (needs %.3f), best score needs %.2f", l.frames, l.margin, l.margin_needed, l.min_score);
+  }
+  const bool may = drives() && allowed("localise_at");
+  if (ImGui::BeginTable("hypotheses", 3, ImGuiTableFlags_SizingStretchProp | ImGuiTableFlags_RowBg)) {
+    ImGui::TableSetupColumn("hypothesis", ImGuiTableColumnFlags_WidthStretch, 1.2f);
+    ImGui::TableSetupColumn("mean score", ImGuiTableColumnFlags_WidthStretch, 1.0f);
+    ImGui::TableSetupColumn("", ImGuiTableColumnFlags_WidthStretch, 1.6f);
+    ImGui::TableHeadersRow();
+    for (std::size_t i = 0; i < l.best.size(); ++i) {
+      const Hypothesis& h = l.best[i];
+      ImGui::TableNextRow();
+      if (static_cast<int>(i) == shown_hypothesis_) ImGui::TableSetBgColor(ImGuiTableBgTarget_RowBg1, IM_COL32(90, 80, 20, 160));
+      ImGui::TableNextColumn();
+      const std::string show = fmt::format("node {}##show{}", h.node, i);
+      if (ImGui::Selectable(show.c_str(), static_cast<int>(i) == shown_hypothesis_)) shown_hypothesis_ = static_cast<int>(i);
+      note_item(show.c_str(), true, fmt::format("{:.3f}", h.score));
+      ImGui::TableNextColumn();
+      ImGui::Text("%.3f", h.score);
+      ImGui::TableNextColumn();
+      // Shown as "Start at node N"; a script clicks it as "start hypothesis K" (the node is not known in advance).
+      const std::string start = fmt::format("Start at node {}##at{}", h.node, i);
+      ImGui::BeginDisabled(!may);
+      const bool pressed = ImGui::Button(start.c_str());
+      ImGui::EndDisabled();
+      note_item(fmt::format("start hypothesis {}", i + 1).c_str(), may, std::to_string(h.node));
+      if (pressed && may) post(app::LocaliseAtCommand{h.node});
+    }
+    ImGui::EndTable();
+  }
 }
 
 void GuiApp::map_panel() {

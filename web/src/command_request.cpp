@@ -9,14 +9,17 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "evtr/repeat/global_localiser.hpp"
+
 namespace evtr::web {
 namespace {
 
 using Json = nlohmann::json;
 
-constexpr std::array<std::string_view, 12> kNames = {"teach_start", "teach_stop", "repeat_start", "pause",
+constexpr std::array<std::string_view, 13> kNames = {"teach_start", "teach_stop", "repeat_start", "pause",
                                                      "resume",      "abort",      "estop",        "reset",
-                                                     "teleop",      "set_param",  "take_control", "release_control"};
+                                                     "teleop",      "set_param",  "take_control", "release_control",
+                                                     "localise_at"};
 
 std::unexpected<RequestError> bad(std::string field, std::string message) {
   return std::unexpected(RequestError{400, std::move(field), std::move(message)});
@@ -144,7 +147,7 @@ std::expected<ApiCommand, RequestError> teach_start(const Fields& f) {
 }
 
 std::expected<ApiCommand, RequestError> repeat_start(const Fields& f) {
-  if (auto ok = f.only({"map", "method", "seed", "laps", "global_localisation", "speed_mps"}); !ok)
+  if (auto ok = f.only({"map", "method", "seed", "laps", "global_localisation", "speed_mps", "start"}); !ok)
     return std::unexpected(ok.error());
   app::RepeatStartCommand c;
   EVTR_TRY(map, f.map_name("map"));
@@ -169,7 +172,22 @@ std::expected<ApiCommand, RequestError> repeat_start(const Fields& f) {
     EVTR_TRY(speed, f.number(*v, "speed_mps", 0.0, kMaxRepeatSpeedMps, "m/s"));
     c.speed_mps = speed;
   }
+  if (const Json* v = f.find("start")) {
+    EVTR_TRY(start, f.string(*v, "start"));
+    StartPrior prior{};
+    std::size_t node = 0;
+    if (auto ok = parse_start_prior(start, prior, node); !ok)
+      return bad("start", fmt::format("repeat_start: 'start' must be at-start, anywhere or near:NODE, not '{}'", clip(start)));
+    c.start = std::move(start);
+  }
   return app::RuntimeCommand{std::move(c)};
+}
+
+std::expected<ApiCommand, RequestError> localise_at(const Fields& f) {
+  if (auto ok = f.only({"node"}); !ok) return std::unexpected(ok.error());
+  EVTR_TRY(node_json, f.required("node"));
+  EVTR_TRY(node, f.count(*node_json, "node", 0, std::numeric_limits<std::uint32_t>::max()));
+  return app::RuntimeCommand{app::LocaliseAtCommand{static_cast<std::uint32_t>(node)}};
 }
 
 std::expected<ApiCommand, RequestError> teleop(const Fields& f) {
@@ -272,6 +290,7 @@ std::expected<ApiCommand, RequestError> parse_command(std::string_view name, std
   if (name == "repeat_start") return repeat_start(f);
   if (name == "teleop") return teleop(f);
   if (name == "set_param") return set_param(f);
+  if (name == "localise_at") return localise_at(f);
   if (name == "take_control") {
     if (auto ok = f.only({"force"}); !ok) return std::unexpected(ok.error());
     EVTR_TRY(force, f.boolean("force", false));
@@ -309,6 +328,9 @@ std::string command_json(const ApiCommand& command) {
       j["laps"] = r->laps;
       j["global_localisation"] = r->global_localisation;
       j["speed_mps"] = r->speed_mps;
+      j["start"] = r->start;
+    } else if (const auto* l = std::get_if<app::LocaliseAtCommand>(c)) {
+      j["node"] = l->node;
     } else if (const auto* t2 = std::get_if<app::TeleopCommand>(c)) {
       j["v_mps"] = t2->v_mps;
       j["w_radps"] = t2->w_radps;

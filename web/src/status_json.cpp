@@ -88,6 +88,17 @@ std::string status_json(const app::RuntimeSnapshot& s) {
   j["laps_completed"] = s.laps_completed;
   j["command"] = {{"v_mps", s.command.v_mps}, {"w_radps", s.command.w_radps}};
   j["match"] = s.match ? match_json(*s.match) : Json(nullptr);
+  if (s.localisation) {
+    const app::LocalisationSnapshot& l = *s.localisation;
+    Json best = Json::array();
+    for (const Hypothesis& h : l.best) best.push_back({{"node", h.node}, {"score", h.score}});
+    j["localisation"] = {{"prior", l.prior},         {"hypotheses", l.hypotheses}, {"frames", l.frames},
+                         {"crept_m", l.crept_m},     {"max_creep_m", l.max_creep_m}, {"status", l.status},
+                         {"refused", l.refused},     {"margin", l.margin},         {"margin_needed", l.margin_needed},
+                         {"min_score", l.min_score}, {"best", std::move(best)}};
+  } else {
+    j["localisation"] = nullptr;
+  }
   j["event_rate_hz"] = s.event_rate_hz;
   j["frame_rate_hz"] = s.frame_rate_hz;
   j["correction_rate_hz"] = s.correction_rate_hz;

@@ -42,8 +42,12 @@ const work = mkdtempSync(path.join(tmpdir(), "evtr-browser-"));
 const token = "browser-test-token-" + process.pid;
 const tokenFile = path.join(work, "token");
 writeFileSync(tokenFile, token + "\n");
+// Global localisation that cannot decide (no margin is reachable) and gives up after 0.5 m of
+// creeping: a refused start, which waits for the operator, in two seconds.
+const configFile = path.join(work, "refuse.yaml");
+writeFileSync(configFile, "localise:\n  margin: 1.0\n  max_creep_m: 0.5\n");
 const port = await freePort();
-const server = spawn(evtr, ["serve", "--sim", "smoke", "--maps", path.join(work, "maps"), "--runs", path.join(work, "runs"),
+const server = spawn(evtr, ["--config", configFile, "serve", "--sim", "smoke", "--maps", path.join(work, "maps"), "--runs", path.join(work, "runs"),
                             "--port", String(port), "--token-file", tokenFile], { stdio: ["ignore", "pipe", "pipe"] });
 let serverLog = "";
 server.stdout.on("data", (d) => { serverLog += d; });
@@ -135,6 +139,32 @@ try {
   await until("the live frame", async () => page.evaluate(() => document.querySelector("#live").src.startsWith("blob:")), 10_000);
   check(true, "the live frame and the curves are shown");
   await page.waitForTimeout(1500);  // a second and a half of curves and series for the screenshot
+
+  // A start the localiser refuses: the hypotheses with their stored frames beside the live frame,
+  // and the operator's choice starts the repeat there.
+  await page.click("button[data-cmd=abort]");
+  await page.waitForFunction(() => document.querySelector("#state").textContent === "idle", null, { timeout: 15_000 });
+  await page.check("#repeat-global");
+  await page.selectOption("#repeat-start", "at-start");
+  await page.click("button[data-cmd=repeat_start]");
+  await page.waitForFunction(() => document.querySelector("#state").textContent === "localising", null, { timeout: 20_000 })
+    .catch(async (e) => { throw new Error(e.message + " (state " + (await page.textContent("#state")) + ": " + (await page.textContent("#reason")) + "; " + (await page.textContent("#cmd-result")) + ")"); });
+  await until("the localisation bar", async () => /crept [0-9.]+ of at most 0\.5 m/.test(await page.textContent("#loc-text")), 10_000);
+  check(true, "localising shows the distance crept against the most it may creep");
+  await until("the refusal", async () => page.isVisible("#loc-refused"), 15_000);
+  check(/did not separate/.test(await page.textContent("#loc-refused")), "a refused start says so and waits");
+  check(/waiting for the operator/.test(await page.textContent("#reason")), "the reason says it waits for the operator");
+  await until("the hypotheses' stored frames", async () => page.evaluate(() => {
+    const imgs = [...document.querySelectorAll("#hypotheses img")];
+    return imgs.length > 0 && imgs.every((i) => i.src.startsWith("blob:"));
+  }), 10_000);
+  const hyps = await page.$$eval("#hypotheses button", (bs) => bs.map((b) => ({ node: Number(b.dataset.node), disabled: b.disabled })));
+  check(hyps.length >= 1 && hyps.every((h) => !h.disabled), "each hypothesis has its stored frame and an enabled Start button (" + hyps.length + ")");
+  mkdirSync(outDir, { recursive: true });
+  await page.screenshot({ path: path.join(outDir, "operator-page-localisation.png"), fullPage: true });
+  await page.click("#hypotheses button >> nth=0");
+  await page.waitForFunction(() => document.querySelector("#state").textContent === "repeating", null, { timeout: 10_000 });
+  check(!(await page.isVisible("#localisation")), "Start at node " + hyps[0].node + " starts the repeat (localise_at)");
 
   // E-stop.
   await page.click("#estop");

@@ -253,6 +253,20 @@ void visit(BaselineSection& c, V& v) {
   v.field("lost_score", c.lost_score, "below this best NCC the robot may be lost (our addition)");
 }
 template <class V>
+void visit(LocaliseSection& c, V& v) {
+  v.field("start_radius_m", c.start_radius_m, "at-start and near starts: hypotheses within this of the node, m, along the route (and in space on closed routes)");
+  v.field("speed_mps", c.speed_mps, "creep speed while localising (event methods), m/s");
+  v.field("min_creep_m", c.min_creep_m, "creep at least this far before deciding (event methods), m");
+  v.field("max_creep_m", c.max_creep_m, "creep at most this far while the hypotheses do not separate, then refuse (event methods), m");
+  v.field("step_m", c.step_m, "score one frame per this much creeping, m");
+  v.field("margin", c.margin, "the best hypothesis must beat every rival by this mean score (at-start, near, relocalising)");
+  v.field("anywhere_margin", c.anywhere_margin, "... by this when it starts anywhere (the whole route: more rivals, a higher best rival by chance)");
+  v.field("exclusion_nodes", c.exclusion_nodes, "hypotheses this close to the best along the route are not its rivals, nodes");
+  v.field("rival_distance_m", c.rival_distance_m, "nor are those that put the robot this close to the best's place, m ...");
+  v.field("rival_heading_deg", c.rival_heading_deg, "... heading within this of it, degrees");
+  v.field("gray_timeout_s", c.gray_timeout_s, "the NCC baselines (which do not creep) refuse after this long, s");
+}
+template <class V>
 void visit(VelocityLimits& c, V& v) {
   v.field("v_max_mps", c.v_max_mps, "|v| limit, m/s");
   v.field("w_max_radps", c.w_max_radps, "|w| limit, rad/s");
@@ -331,9 +345,24 @@ void visit(Config& c, V& v) {
   v.section("teach", c.teach, "teach node spacing (paper III-B)");
   v.section("repeat", c.repeat, "repeat localiser (paper III-C, docs/repeat.md)");
   v.section("baseline", c.baseline, "localiser of the NCC baselines (Dall'Osto et al.)");
+  v.section("localise", c.localise, "global localisation at the start and after lost, every method (docs/repeat.md, Starting)");
   v.section("control", c.control, "controllers");
   v.section("scout", c.scout, "the Scout Mini base over CAN (--base scout:IFACE, scout-fake; docs/hardware.md)");
   v.section("camera", c.camera, "the EVK4 through OpenEB (--source evk4[:SERIAL]; docs/hardware.md)");
+}
+
+GlobalLocaliserConfig Config::global_config(double node_spacing_m, double min_score, bool creeps, bool circular) const noexcept {
+  GlobalLocaliserConfig g;
+  g.node_spacing_m = node_spacing_m;
+  g.step_m = localise.step_m;
+  g.min_creep_m = creeps ? localise.min_creep_m : 0.0;
+  g.min_score = min_score;
+  g.margin = localise.margin;
+  g.exclusion_nodes = localise.exclusion_nodes;
+  g.rival_distance_m = localise.rival_distance_m;
+  g.rival_heading_deg = localise.rival_heading_deg;
+  g.circular = circular;
+  return g;
 }
 
 MatchConfig Config::match_config() const noexcept {
@@ -460,6 +489,18 @@ Result<void> validate(const Config& c, const std::string& name) {
     return bad("repeat.goal_heading_tolerance_deg", "must be in (0, 180]");
   if (auto ok = evtr::validate(c.localiser_config(0.2, false)); !ok)
     return fail(ErrorCode::invalid_argument, fmt::format("{}: repeat.{}", name, ok.error().message));
+  if (auto ok = evtr::validate(c.global_config(0.2, c.repeat.global_min_score, true, false)); !ok)
+    return fail(ErrorCode::invalid_argument, fmt::format("{}: localise.{}", name, ok.error().message));
+  if (!(c.localise.anywhere_margin >= 0.0 && c.localise.anywhere_margin <= 1.0))
+    return bad("localise.anywhere_margin", "must be in [0, 1]");
+  if (!(c.localise.start_radius_m >= 0.0 && c.localise.start_radius_m <= 1000.0))
+    return bad("localise.start_radius_m", "must be in [0, 1000]");
+  if (!(c.localise.speed_mps >= 0.0 && c.localise.speed_mps <= c.control.limits.v_max_mps))
+    return bad("localise.speed_mps", "must be in [0, control.limits.v_max_mps]");
+  if (!(c.localise.max_creep_m >= c.localise.min_creep_m && c.localise.max_creep_m <= 100.0))
+    return bad("localise.max_creep_m", "must be in [localise.min_creep_m, 100]");
+  if (!(c.localise.gray_timeout_s > 0.0 && c.localise.gray_timeout_s <= 3600.0))
+    return bad("localise.gray_timeout_s", "must be in (0, 3600]");
   const auto& k = c.control;
   const std::initializer_list<std::pair<const char*, double>> limits{
       {"control.limits.v_max_mps", k.limits.v_max_mps},

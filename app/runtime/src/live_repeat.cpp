@@ -197,7 +197,8 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
       o.run.speed_mps > 0.0 ? o.run.speed_mps : m.teach_speed_mps > 0.0 ? m.teach_speed_mps : config.control.speed_mps;
   const sim::SimConfig sc = repeat_sim_config(o.run);  // odometry only: no camera
   if (auto ok = check_repeat_options(o.run, m); !ok) return std::unexpected(ok.error());
-  const RepeatPipelineOptions po = pipeline_options(m, o.run, speed, sc);
+  RepeatPipelineOptions po = pipeline_options(m, o.run, speed, sc);
+  po.wait_on_refusal = !o.end_on_refusal;
   auto frames = load_method_frames(m.map, m.dir, o.run.method);
   if (!frames) return std::unexpected(frames.error());
   auto pipe = RepeatPipeline::make(m.map, *frames, config, po);
@@ -318,7 +319,10 @@ void LiveRepeat::Impl::matcher_loop() {
     {
       std::lock_guard lock(pipe_mutex);
       if (pipe.localising()) {
+        const int scored = pipe.global_fix().frames;
         if (auto ok = pipe.localise(frame, pkt.pose); !ok) failure = ok.error();
+        // The frame the operator compares with the hypotheses' stored frames.
+        if (pipe.global_fix().frames != scored || pipe.repeating()) latest_frame = std::make_shared<const BinaryFrame>(pkt.frame);
         if (pipe.repeating()) {
           observer.on_localised();
           last_match_us.store(pkt.t_us);
@@ -389,6 +393,11 @@ void LiveRepeat::Impl::handle(const RuntimeCommand& c, TimeUs t_us, const Pose2&
     if (!next) warn(t_us, fmt::format("set_param {} refused: {}", p->key, next.error().message));
     return;
   }
+  if (const auto* l = std::get_if<LocaliseAtCommand>(&c)) {
+    if (auto ok = pipe.localise_at(l->node, pose, t_us); !ok) warn(t_us, ok.error().message);
+    else observer.on_localised(), last_match_us.store(t_us);
+    return;
+  }
   if (const auto* t = std::get_if<TeleopCommand>(&c)) {
     teleop = {t->v_mps, t->w_radps};
     teleop_at_us = t_us;
@@ -428,6 +437,22 @@ std::shared_ptr<const RuntimeSnapshot> LiveRepeat::Impl::make_snapshot(TimeUs t_
   s->laps_completed = pipe.laps_completed();
   s->command = sent;
   s->match = latest;
+  if (pipe.localising()) {
+    const GlobalFix& f = pipe.global_fix();
+    LocalisationSnapshot l;
+    l.prior = pipe.relocalising() ? "relocalise" : std::string(to_string(options.run.prior));
+    l.hypotheses = f.hypotheses;
+    l.frames = f.frames;
+    l.crept_m = pipe.crept_m(o.T_odom_base);
+    l.max_creep_m = pipe.max_creep_m();
+    l.status = to_string(f.status);
+    l.refused = pipe.refused();
+    l.margin = f.margin;
+    l.margin_needed = f.margin_needed;
+    l.min_score = f.min_score;
+    l.best.assign(f.top.begin(), f.top.begin() + static_cast<std::ptrdiff_t>(f.top_count));
+    s->localisation = std::move(l);
+  }
   s->frame = latest_frame;
   s->frame_us = latest ? latest->frame_us : 0;
   s->event_rate_hz = event_rate.update(events.load(), t_us);
@@ -534,15 +559,15 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
         ended = true;
       }
       if (!ended && m.pipe.state() == MissionState::idle) {  // aborted, or the start refused
-        m.observer.end(m.pipe.refused() ? RunOutcome{.lost = true} : RunOutcome{.aborted = true});
+        m.observer.end(m.pipe.refused() ? RunOutcome{.not_localised = true} : RunOutcome{.aborted = true});
         m.res.detail = m.pipe.reason();
         m.res.localisation_failed = m.pipe.refused();
         ended = true;
       }
       if (!ended) {
         cmd = m.pipe.command(*odom, t, dt_s);
-        if (m.pipe.refused()) {
-          m.observer.end({.lost = true});
+        if (m.pipe.refused() && m.pipe.state() == MissionState::idle) {
+          m.observer.end({.not_localised = true});
           m.res.detail = m.pipe.reason();
           m.res.localisation_failed = true;
           ended = true;
@@ -602,6 +627,7 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
   std::lock_guard lock(m.pipe_mutex);
   m.res.start_node = m.pipe.start_node() ? static_cast<std::int64_t>(*m.pipe.start_node()) : -1;
   m.res.localisation = m.pipe.localisation();
+  set_start_fields(m.pipe, m.res);
   m.res.frames = m.frames_made.load();
   m.res.skipped_frames = m.frames.stats().dropped;
   if (auto ok = m.recorder.finish(m.observer.outcome(), m.corrections, m.res); !ok) return std::unexpected(ok.error());

@@ -47,7 +47,9 @@ Result<RepeatObserver> RepeatObserver::make(const SimMap& m, double off_route_m,
   std::vector<Eigen::Vector2d> node_truth;
   node_truth.reserve(m.map.nodes.size());
   for (const MapNode& n : m.map.nodes) node_truth.push_back(position_at(m.truth, n.t_us));
-  return RepeatObserver(std::move(*teach_index), NodeTracker(std::move(node_truth), laps > 1), off_route_m, budget_s, laps, nodes);
+  RepeatObserver o(std::move(*teach_index), NodeTracker(std::move(node_truth), laps > 1), off_route_m, budget_s, laps, nodes);
+  if (m.node_truth.size() == m.map.nodes.size()) o.node_truth_ = m.node_truth;
+  return o;
 }
 
 bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, RunRecorder& recorder, SimRepeatResult& res) {
@@ -77,6 +79,19 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
       ++goal_err_n_;
       if (err <= 1.0) ++goal_err_ok_;
     }
+  }
+  if (start_pending_ && truth && pipe.start_node() && !node_truth_.empty()) {
+    start_pending_ = false;
+    start_checked_ = true;
+    StartCheck c;
+    double best = 1e300;
+    for (std::size_t i = 0; i < node_truth_.size(); ++i) {
+      const Pose2& n = node_truth_[i];
+      if (std::abs(wrap_angle(n.yaw_rad - row.truth.yaw_rad)) > std::numbers::pi / 4) continue;
+      if (const double d = (n.t() - row.truth.t()).squaredNorm(); d < best) best = d, c.truth_node = static_cast<std::int64_t>(i);
+    }
+    c.error_m = (node_truth_[std::min(*pipe.start_node(), node_truth_.size() - 1)].t() - row.truth.t()).norm();
+    start_check_ = c;
   }
   recorder.trajectory(row);
   laps_completed_ = pipe.laps_completed();
@@ -117,6 +132,7 @@ bool RepeatObserver::step(const ObservedStep& s, const RepeatPipeline& pipe, Run
 }
 
 void RepeatObserver::summarise(SimRepeatResult& res) const {
+  if (start_check_) res.start_truth_node = start_check_->truth_node, res.start_error_m = start_check_->error_m;
   res.goal_index_error_max = goal_err_max_;
   res.goal_index_within_one = goal_err_n_ > 0 ? static_cast<double>(goal_err_ok_) / static_cast<double>(goal_err_n_) : 0.0;
   res.laps = laps_;

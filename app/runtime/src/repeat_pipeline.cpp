@@ -31,24 +31,6 @@ LocaliserConfig method_localiser(const Config& config, const RepeatPipelineOptio
   return lc;
 }
 
-GlobalLocaliserConfig method_global(const RepeatPipelineOptions& o, const LocaliserConfig& lc, bool whole_route) {
-  GlobalLocaliserConfig g;
-  g.node_spacing_m = lc.goal_spacing_m;
-  g.step_m = o.localise_step_m;
-  // The NCC baselines do not creep: they decide on their first frame.
-  g.min_creep_m = uses_events(o.method) ? o.localise_min_m : 0.0;
-  g.min_score = lc.global_min_score;
-  g.margin = o.global_margin;
-  g.circular = lc.circular && whole_route;
-  return g;
-}
-
-std::vector<std::uint32_t> every_node(std::size_t n) {
-  std::vector<std::uint32_t> v(n);
-  for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<std::uint32_t>(i);
-  return v;
-}
-
 // Arc length from each node to the next stop node (a turning node, or `end`) going round a
 // circular route, `closing_m` from the last node to node 0; far (1e9 m) when there is none.
 std::vector<double> circular_stops(std::span<const MapNode> nodes, double closing_m, std::optional<std::size_t> end) {
@@ -78,10 +60,6 @@ Result<void> check(const RepeatPipelineOptions& o, const Config& config) {
   if (!(o.speed_mps > 0.0 && o.speed_mps <= config.control.limits.v_max_mps))
     return fail(ErrorCode::invalid_argument,
                 fmt::format("--speed: {} m/s is outside (0, {}] m/s", o.speed_mps, config.control.limits.v_max_mps));
-  if (!(o.localise_speed_mps >= 0.0 && o.localise_speed_mps <= config.control.limits.v_max_mps))
-    return fail(ErrorCode::invalid_argument, "--localise-speed: must be in [0, control.limits.v_max_mps]");
-  if (!(o.localise_max_m >= o.localise_min_m)) return fail(ErrorCode::invalid_argument, "--localise-max: must be >= --localise-min");
-  if (!(o.gray_localise_s > 0.0)) return fail(ErrorCode::invalid_argument, "gray_localise_s: must be > 0");
   if (!(o.gray_rate_hz > 0.0)) return fail(ErrorCode::invalid_argument, "gray_rate_hz: must be > 0");
   if (o.laps < 1) return fail(ErrorCode::invalid_argument, "--laps: must be at least 1");
   if (o.laps > 1 && !o.circular)
@@ -99,7 +77,13 @@ Result<RepeatPipeline> RepeatPipeline::make(const TopometricMap& map, const Meth
   if (!localiser) return std::unexpected(localiser.error());
   if (options.T_last_first)
     if (auto ok = localiser->set_closure(*options.T_last_first); !ok) return std::unexpected(ok.error());
-  auto global = GlobalLocaliser::make(every_node(map.nodes.size()), map.nodes.size(), method_global(options, lc, true));
+  if (options.start_node && *options.start_node >= map.nodes.size())
+    return fail(ErrorCode::invalid_argument, fmt::format("start node {}: the map has {} nodes", *options.start_node, map.nodes.size()));
+  if (options.prior == StartPrior::near && options.prior_node >= map.nodes.size())
+    return fail(ErrorCode::invalid_argument, fmt::format("start prior near:{}: the map has {} nodes", options.prior_node, map.nodes.size()));
+  const bool creeps = uses_events(options.method);
+  auto global = GlobalLocaliser::make({0}, map.nodes,
+                                      config.global_config(lc.goal_spacing_m, lc.global_min_score, creeps, lc.circular));
   if (!global) return std::unexpected(global.error());
   auto matcher = RepeatMatcher::make(map.parameters, frames, config, options.method, options.measure_plans);
   if (!matcher) return std::unexpected(matcher.error());
@@ -140,7 +124,10 @@ RepeatPipeline::RepeatPipeline(RepeatMatcher matcher, Localiser localiser, Globa
       smc_(smc),
       use_polar_(polar_for(options.method, config)),
       options_(options),
-      brake_mps2_(0.5 * config.control.limits.a_max_mps2) {
+      brake_mps2_(0.5 * config.control.limits.a_max_mps2),
+      localise_(config.localise),
+      global_config_(global_.config()),
+      creeps_(uses_events(options.method)) {
   window_copy_.reserve(localiser_.window().size() + 2 * static_cast<std::size_t>(localiser_.config().search_half_width) + 1);
 }
 
@@ -150,17 +137,37 @@ Result<void> RepeatPipeline::start(const Pose2& T_odom_base, TimeUs t_us) {
   reason_.clear();
   localisation_.clear();
   start_node_.reset();
+  start_fix_.reset();
   laps_started_ = false;
   reached_end_ = false;
   if (last_lap_) set_last_lap(false);
-  if (options_.method == RepeatMethod::odom || !options_.global_localisation) {
-    if (auto ok = localiser_.start(0, T_odom_base, t_us); !ok) return ok;
-    start_node_ = 0;
-    (void)mission_.handle(MissionEvent::localised);
-    follow_localiser();
-    return {};
-  }
-  return begin_localising(every_node(localiser_.nodes().size()), true, T_odom_base, t_us);
+  if (options_.start_node) return start_at(*options_.start_node, T_odom_base, t_us);
+  if (options_.method == RepeatMethod::odom || !options_.global_localisation) return start_at(0, T_odom_base, t_us);
+  relocalising_ = false;
+  const auto nodes = localiser_.nodes();
+  auto hypotheses = prior_hypotheses(nodes, options_.prior, options_.prior_node, localise_.start_radius_m, options_.circular,
+                                     options_.circular ? closing_m() : 0.0);
+  if (!hypotheses) return std::unexpected(hypotheses.error());
+  return begin_localising(std::move(*hypotheses), T_odom_base, t_us);
+}
+
+Result<void> RepeatPipeline::start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us) {
+  if (auto ok = localiser_.start(node, T_odom_base, t_us); !ok) return ok;
+  start_node_ = node;
+  (void)mission_.handle(MissionEvent::localised);
+  follow_localiser();
+  return {};
+}
+
+Result<void> RepeatPipeline::localise_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us) {
+  if (node >= localiser_.nodes().size())
+    return fail(ErrorCode::invalid_argument, fmt::format("localise_at: node {} is not in the map ({} nodes)", node, localiser_.nodes().size()));
+  if (!localising())
+    return fail(ErrorCode::state, fmt::format("localise_at: the repeat is {}, not localising", to_string(mission_.state())));
+  refused_ = false;
+  reason_.clear();
+  localisation_ = fmt::format("started at node {} by the operator (localise_at)", node);
+  return start_at(node, T_odom_base, t_us);
 }
 
 Result<void> RepeatPipeline::resume(const Pose2& T_odom_base, TimeUs t_us) {
@@ -168,7 +175,8 @@ Result<void> RepeatPipeline::resume(const Pose2& T_odom_base, TimeUs t_us) {
     return fail(ErrorCode::state, fmt::format("resume: the repeat is {}, not lost", to_string(mission_.state())));
   if (auto ok = mission_.handle(MissionEvent::resume); !ok) return std::unexpected(ok.error());
   const auto around = localiser_.relocalise_candidates();
-  return begin_localising({around.begin(), around.end()}, false, T_odom_base, t_us);
+  relocalising_ = true;
+  return begin_localising({around.begin(), around.end()}, T_odom_base, t_us);
 }
 
 Result<void> RepeatPipeline::operate(MissionEvent event, const Pose2& T_odom_base, TimeUs t_us, const std::string& why) {
@@ -189,6 +197,8 @@ Result<void> RepeatPipeline::operate(MissionEvent event, const Pose2& T_odom_bas
 Result<void> RepeatPipeline::set_config(const Config& config) {
   LocaliserConfig lc = method_localiser(config, options_, localiser_.config().goal_spacing_m);
   if (auto ok = localiser_.set_config(lc); !ok) return ok;
+  localise_ = config.localise;
+  global_config_ = config.global_config(lc.goal_spacing_m, lc.global_min_score, creeps_, lc.circular);
   PolarConfig pc = config.polar_config();
   pc.speed_mps = options_.speed_mps;
   SmcConfig sc = config.smc_config();
@@ -201,10 +211,10 @@ Result<void> RepeatPipeline::set_config(const Config& config) {
   return {};
 }
 
-Result<void> RepeatPipeline::begin_localising(std::vector<std::uint32_t> candidates, bool whole_route, const Pose2& T_odom_base,
-                                              TimeUs t_us) {
-  auto global = GlobalLocaliser::make(std::move(candidates), localiser_.nodes().size(),
-                                      method_global(options_, localiser_.config(), whole_route));
+Result<void> RepeatPipeline::begin_localising(std::vector<std::uint32_t> hypotheses, const Pose2& T_odom_base, TimeUs t_us) {
+  GlobalLocaliserConfig g = global_config_;
+  if (!relocalising_ && options_.prior == StartPrior::anywhere) g.margin = localise_.anywhere_margin;
+  auto global = GlobalLocaliser::make(std::move(hypotheses), localiser_.nodes(), g);
   if (!global) return std::unexpected(global.error());
   global_ = std::move(*global);
   localise_from_ = T_odom_base;
@@ -213,17 +223,14 @@ Result<void> RepeatPipeline::begin_localising(std::vector<std::uint32_t> candida
 }
 
 Result<void> RepeatPipeline::localise(const RepeatFrame& frame, const Pose2& T_odom_base) {
-  if (!localising() || !global_.wants(T_odom_base)) return {};
-  if (auto ok = matcher_.match(frame, global_.candidates(), global_matches_); !ok) return ok;
+  if (!localising() || refused_ || !global_.wants(T_odom_base)) return {};
+  if (auto ok = matcher_.match(frame, global_.nodes_for(T_odom_base), global_matches_); !ok) return ok;
   auto fix = global_.add(T_odom_base, global_matches_);
   if (!fix) return std::unexpected(fix.error());
   if (fix->status != FixStatus::localised) return {};
-  if (auto ok = localiser_.start(fix->node, T_odom_base, frame.t_us); !ok) return ok;
-  start_node_ = fix->node;
+  if (!relocalising_) start_fix_ = *fix;
   localisation_ = fix->describe();
-  (void)mission_.handle(MissionEvent::localised);
-  follow_localiser();
-  return {};
+  return start_at(fix->node, T_odom_base, frame.t_us);
 }
 
 AppliedMatch RepeatPipeline::apply(std::span<const std::uint32_t> matched, std::span<const CandidateMatch> matches,
@@ -349,19 +356,26 @@ void RepeatPipeline::follow_localiser() {
 }
 
 VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, double dt_s) {
+  if (localising() && refused_) return {};  // refused, waiting for the operator (wait_on_refusal)
   if (localising()) {
-    const double crept = (o.T_odom_base.t() - localise_from_.t()).norm();
-    const bool give_up = uses_events(options_.method) ? crept > options_.localise_max_m
-                                                      : t_us - localise_from_us_ > from_seconds(options_.gray_localise_s);
+    const double crept = crept_m(o.T_odom_base);
+    const bool give_up = creeps_ ? crept > localise_.max_creep_m : t_us - localise_from_us_ > from_seconds(localise_.gray_timeout_s);
     if (give_up) {
-      const std::string why = global_.last().frames > 0 ? global_.last().describe() : std::string("no frame yet");
-      reason_ = fmt::format("global localisation failed after creeping {:.2f} m: {}", crept, why);
+      const GlobalFix& f = global_.last();
+      const std::string why = f.frames > 0 ? f.describe() : std::string("no frame yet");
+      reason_ = fmt::format("not localised after creeping {:.2f} m ({} hypotheses, {} start): {}", crept, f.hypotheses,
+                            to_string(options_.prior), why);
+      if (f.top_count > 0)
+        reason_ += fmt::format("; the best hypotheses: {}. If you know where the robot is, start there (localise_at NODE)",
+                               f.describe_top());
       localisation_ = why;
       refused_ = true;
-      (void)mission_.handle(MissionEvent::not_localised);
+      if (!relocalising_ && f.frames > 0) start_fix_ = f;
+      if (options_.wait_on_refusal) reason_ += " (waiting for the operator: localise_at NODE, or abort)";
+      else (void)mission_.handle(MissionEvent::not_localised);
       return {};
     }
-    return uses_events(options_.method) ? VelocityCommand{options_.localise_speed_mps, 0.0} : VelocityCommand{};
+    return creeps_ ? VelocityCommand{localise_.speed_mps, 0.0} : VelocityCommand{};
   }
   if (!repeating()) return {};
   const Goal& g = localiser_.goal();

@@ -66,6 +66,7 @@ struct Runtime::Impl {
   std::condition_variable wake;
   Config config;
   std::optional<RuntimeCommand> start;  // a start waiting for the thread
+  std::optional<RuntimeCommand> after;  // a start sent while the last run was ending (its snapshot already idle)
   bool starting = false;                // a start is waiting or its run is being made
   std::vector<RuntimeCommand> forward;  // commands posted while the run is being made
   LiveTeach* teach = nullptr;           // the run (owned by the thread, valid while set)
@@ -116,6 +117,13 @@ Result<void> Runtime::Impl::accept(RuntimeCommand c) {
     auto next = with_setting(config, p->key, p->value);
     if (!next) return fail(ErrorCode::invalid_argument, fmt::format("set_param {}: {}", p->key, next.error().message));
     config = std::move(*next);  // for the next runs; the run now takes it by its own rules
+  }
+  if (in_run && (std::holds_alternative<TeachStartCommand>(c) || std::holds_alternative<RepeatStartCommand>(c))) {
+    // The run has ended (its last snapshot says idle) but is still writing its outputs: the start
+    // waits for it, and is checked then (a refusal goes to the log).
+    if (after) return fail(ErrorCode::state, fmt::format("{}: another start is already waiting for the last run to end", name));
+    after = std::move(c);
+    return {};
   }
   if (in_run) {
     if (teach != nullptr) teach->post(std::move(c));
@@ -285,6 +293,8 @@ void Runtime::Impl::run_repeat(const RepeatStartCommand& c) {
   o.run.laps = c.laps;
   o.run.speed_mps = c.speed_mps;
   o.run.global_localisation = c.global_localisation;
+  if (auto ok = parse_start_prior(c.start, o.run.prior, o.run.prior_node); !ok) return refuse(ok.error());
+  o.end_on_refusal = false;  // a front-end's operator can say where the robot is (localise_at)
   o.interrupt = &interrupt;
   auto user = o.on_snapshot;
   o.on_snapshot = [this, user](const RuntimeSnapshot& s) {
@@ -333,6 +343,11 @@ void Runtime::Impl::loop() {
     // long-lived runtime grew by 5-10 MiB a repeat (docs/performance.md, "Memory between runs").
     ::malloc_trim(0);
     lock.lock();
+    if (after) {
+      RuntimeCommand next = std::move(*after);
+      after.reset();
+      if (auto ok = accept(std::move(next)); !ok) note("warn", ok.error().message);
+    }
   }
 }
 

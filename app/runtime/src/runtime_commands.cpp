@@ -14,6 +14,7 @@ std::string_view command_name(const RuntimeCommand& c) noexcept {
     std::string_view operator()(const TeachStopCommand&) const { return "teach_stop"; }
     std::string_view operator()(const TeachStartCommand&) const { return "teach_start"; }
     std::string_view operator()(const RepeatStartCommand&) const { return "repeat_start"; }
+    std::string_view operator()(const LocaliseAtCommand&) const { return "localise_at"; }
   };
   return std::visit(Name{}, c);
 }
@@ -28,6 +29,8 @@ bool command_allowed(const RuntimeCommand& c, MissionState s) {
   if (std::holds_alternative<TeachStopCommand>(c)) return mission_transition(s, MissionEvent::stop_teach, to);
   if (std::holds_alternative<TeachStartCommand>(c)) return mission_transition(s, MissionEvent::start_teach, to);
   if (std::holds_alternative<RepeatStartCommand>(c)) return mission_transition(s, MissionEvent::start_repeat, to);
+  // While localising (a refused start waits there for the operator when a front-end runs it).
+  if (std::holds_alternative<LocaliseAtCommand>(c)) return s == MissionState::localising;
   if (std::holds_alternative<SetParamCommand>(c)) return true;  // whether the setting may change is the setting's question
   // Teleop drives only while nothing else does (a teach driven by hand is the operator's).
   return s == MissionState::idle || s == MissionState::teaching || s == MissionState::paused || s == MissionState::lost ||
@@ -39,7 +42,8 @@ std::vector<std::string> allowed_commands(MissionState s) {
   for (const RuntimeCommand& c : {RuntimeCommand{PauseCommand{}}, RuntimeCommand{ResumeCommand{}}, RuntimeCommand{AbortCommand{}},
                                   RuntimeCommand{EStopCommand{}}, RuntimeCommand{ResetCommand{}}, RuntimeCommand{TeleopCommand{}},
                                   RuntimeCommand{SetParamCommand{}}, RuntimeCommand{TeachStopCommand{}},
-                                  RuntimeCommand{TeachStartCommand{}}, RuntimeCommand{RepeatStartCommand{}}})
+                                  RuntimeCommand{TeachStartCommand{}}, RuntimeCommand{RepeatStartCommand{}},
+                                  RuntimeCommand{LocaliseAtCommand{}}})
     if (command_allowed(c, s)) out.emplace_back(command_name(c));
   return out;
 }

@@ -244,11 +244,9 @@ RepeatPipelineOptions pipeline_options(const SimMap& map, const SimRepeatOptions
   po.method = options.method;
   po.speed_mps = speed_mps;
   po.global_localisation = options.global_localisation;
-  po.localise_speed_mps = options.localise_speed_mps;
-  po.localise_min_m = options.localise_min_m;
-  po.localise_max_m = options.localise_max_m;
-  po.localise_step_m = options.localise_step_m;
-  po.global_margin = options.global_margin;
+  po.prior = options.prior;
+  po.prior_node = options.prior_node;
+  po.start_node = options.start_node;
   po.T_base_camera = sc.camera.T_base_camera();
   po.gray_rate_hz = sc.gray_rate_hz;
   // A fixed latency makes a run deterministic only if the matcher's results are too.
@@ -271,8 +269,21 @@ RouteClosure map_closure(const SimMap& m) {
   return route_closure(poses, m.map.parameters.delta_d_m, m.map.parameters.delta_alpha_rad);
 }
 
+void set_start_fields(const RepeatPipeline& pipe, SimRepeatResult& res) {
+  const RepeatPipelineOptions& o = pipe.options();
+  const bool localised = o.method != RepeatMethod::odom && o.global_localisation && !o.start_node;
+  if (!localised) return;
+  res.start_prior = o.prior == StartPrior::near ? fmt::format("near:{}", o.prior_node) : std::string(to_string(o.prior));
+  res.start_fix = pipe.start_fix();
+}
+
 Result<void> check_repeat_options(const SimRepeatOptions& options, const SimMap& m) {
   if (auto ok = check_repeat_options(options); !ok) return ok;
+  const std::size_t n = m.map.nodes.size();
+  if (options.start_node && *options.start_node >= n)
+    return fail(ErrorCode::invalid_argument, fmt::format("--start-node {}: the map has {} nodes (0 to {})", *options.start_node, n, n - 1));
+  if (options.prior == StartPrior::near && options.prior_node >= n)
+    return fail(ErrorCode::invalid_argument, fmt::format("--start-prior near:{}: the map has {} nodes (0 to {})", options.prior_node, n, n - 1));
   if (options.laps > 1) {
     const RouteClosure c = map_closure(m);
     if (!c.closed)
@@ -352,7 +363,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
     // The command for the next period.
     cmd = pipe.command(o, sim.now_us(), dt_s);
     if (pipe.refused()) {
-      observer.end({.lost = true});
+      observer.end({.not_localised = true});
       res.detail = pipe.reason();
       res.localisation_failed = true;
       break;
@@ -396,6 +407,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
   }
   res.start_node = pipe.start_node() ? static_cast<std::int64_t>(*pipe.start_node()) : -1;
   res.localisation = pipe.localisation();
+  set_start_fields(pipe, res);
 
   if (auto ok = recorder.finish(observer.outcome(), matching.corrections, res); !ok) return std::unexpected(ok.error());
   res.duration_s = to_seconds(sim.now_us());
@@ -428,6 +440,19 @@ std::string result_json(const SimRepeatResult& r) {
   j["detail"] = r.detail;
   j["start_node"] = r.start_node;
   j["localisation"] = r.localisation;
+  j["start_prior"] = r.start_prior;
+  j["start_truth_node"] = r.start_truth_node;
+  j["start_error_m"] = r.start_error_m ? nlohmann::json(*r.start_error_m) : nlohmann::json(nullptr);
+  if (r.start_fix) {
+    const GlobalFix& f = *r.start_fix;
+    nlohmann::json best = nlohmann::json::array();
+    for (std::size_t i = 0; i < f.top_count; ++i) best.push_back({{"node", f.top[i].node}, {"score", f.top[i].score}});
+    j["start_fix"] = {{"status", to_string(f.status)}, {"node", f.node}, {"score", f.score}, {"margin", f.has_rival ? nlohmann::json(f.margin) : nlohmann::json(nullptr)},
+                      {"runner_up_node", f.has_rival ? nlohmann::json(f.runner_up_node) : nlohmann::json(nullptr)},
+                      {"frames", f.frames}, {"crept_m", f.crept_m}, {"hypotheses", f.hypotheses}, {"best", best}};
+  } else {
+    j["start_fix"] = nullptr;
+  }
   j["teach_length_m"] = r.evaluation.teach_length_m;
   j["progress_m"] = r.evaluation.progress_m;
   j["travelled_m"] = r.evaluation.travelled_m;

@@ -12,6 +12,7 @@ namespace evtr {
 Verdict judge(const RunOutcome& outcome) {
   Verdict v;
   if (outcome.collided) v.failure_reason = "collision";
+  else if (outcome.not_localised) v.failure_reason = "not_localised";
   else if (outcome.lost) v.failure_reason = "lost";
   else if (outcome.off_route) v.failure_reason = "off_route";
   else if (outcome.timed_out) v.failure_reason = "timeout";

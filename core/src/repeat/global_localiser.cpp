@@ -1,7 +1,9 @@
 #include "evtr/repeat/global_localiser.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <numbers>
 
 #include <fmt/format.h>
 
@@ -15,12 +17,77 @@ Result<void> validate(const GlobalLocaliserConfig& c) {
   if (!(c.min_score >= 0.0 && c.min_score <= 1.0)) return bad("min_score", "must be in [0, 1]");
   if (!(c.margin >= 0.0 && c.margin <= 1.0)) return bad("margin", "must be in [0, 1]");
   if (c.exclusion_nodes < 0 || c.exclusion_nodes > 1000) return bad("exclusion_nodes", "must be 0..1000");
+  if (!(c.rival_distance_m >= 0.0 && c.rival_distance_m <= 100.0)) return bad("rival_distance_m", "must be in [0, 100]");
+  if (!(c.rival_heading_deg >= 0.0 && c.rival_heading_deg <= 180.0)) return bad("rival_heading_deg", "must be in [0, 180]");
   return {};
 }
 
+std::string_view to_string(StartPrior prior) noexcept {
+  switch (prior) {
+    case StartPrior::at_start: return "at-start";
+    case StartPrior::near: return "near";
+    case StartPrior::anywhere: return "anywhere";
+  }
+  return "?";
+}
+
+Result<void> parse_start_prior(std::string_view text, StartPrior& prior, std::size_t& node) {
+  if (text == "at-start") return prior = StartPrior::at_start, node = 0, Result<void>{};
+  if (text == "anywhere") return prior = StartPrior::anywhere, node = 0, Result<void>{};
+  if (text.starts_with("near:")) {
+    const std::string_view digits = text.substr(5);
+    std::size_t v = 0;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+    if (!digits.empty() && ec == std::errc() && end == digits.data() + digits.size())
+      return prior = StartPrior::near, node = v, Result<void>{};
+  }
+  return fail(ErrorCode::invalid_argument,
+              fmt::format("start prior '{}': expected at-start, anywhere or near:NODE (a node number)", text));
+}
+
+Result<std::vector<std::uint32_t>> prior_hypotheses(std::span<const MapNode> nodes, StartPrior prior, std::size_t node,
+                                                    double radius_m, bool circular, double closing_m) {
+  const std::size_t n = nodes.size();
+  if (n == 0) return fail(ErrorCode::invalid_argument, "start prior: the map has no nodes");
+  if (prior == StartPrior::at_start) node = 0;
+  if (node >= n) return fail(ErrorCode::invalid_argument, fmt::format("start prior: node {} is not in the map ({} nodes)", node, n));
+  if (!(radius_m >= 0.0 && std::isfinite(radius_m))) return fail(ErrorCode::invalid_argument, "start prior: the radius must be >= 0");
+  std::vector<std::uint32_t> out;
+  if (prior == StartPrior::anywhere) {
+    out.resize(n);
+    for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<std::uint32_t>(i);
+    return out;
+  }
+  std::vector<double> s(n, 0.0);  // arc length from node 0
+  for (std::size_t i = 1; i < n; ++i) s[i] = s[i - 1] + (nodes[i].T_odom_base.t() - nodes[i - 1].T_odom_base.t()).norm();
+  const double loop_m = s[n - 1] + closing_m;
+  for (std::size_t i = 0; i < n; ++i) {
+    double along = std::abs(s[i] - s[node]);
+    bool in = along <= radius_m;
+    if (circular) {
+      along = std::min(along, loop_m - along);
+      in = along <= radius_m || (nodes[i].T_odom_base.t() - nodes[node].T_odom_base.t()).norm() <= radius_m;
+    }
+    if (in) out.push_back(static_cast<std::uint32_t>(i));
+  }
+  return out;
+}
+
+std::string_view to_string(FixStatus status) noexcept {
+  switch (status) {
+    case FixStatus::creeping: return "creeping";
+    case FixStatus::below_min_score: return "below_min_score";
+    case FixStatus::not_distinct: return "not_distinct";
+    case FixStatus::end_of_route: return "end_of_route";
+    case FixStatus::localised: return "localised";
+  }
+  return "?";
+}
+
 std::string GlobalFix::describe() const {
-  std::string s = fmt::format("best node {} (mean score {:.3f} over {} frames), runner-up node {} ({:.3f}): ", node, score,
-                              frames, runner_up_node, runner_up_score);
+  std::string s = has_rival ? fmt::format("best node {} (mean score {:.3f} over {} frames), runner-up node {} ({:.3f}): ", node,
+                                          score, frames, runner_up_node, runner_up_score)
+                            : fmt::format("best node {} (mean score {:.3f} over {} frames), no rival: ", node, score, frames);
   switch (status) {
     case FixStatus::creeping: return s + "still creeping";
     case FixStatus::below_min_score: return s + fmt::format("below global_min_score {:.2f}", min_score);
@@ -31,30 +98,48 @@ std::string GlobalFix::describe() const {
   return s;
 }
 
-Result<GlobalLocaliser> GlobalLocaliser::make(std::vector<std::uint32_t> candidates, std::size_t route_nodes,
-                                              const GlobalLocaliserConfig& config) {
-  if (auto ok = validate(config); !ok) return fail(ok.error().code, "global localisation: " + ok.error().message);
-  if (candidates.empty()) return fail(ErrorCode::invalid_argument, "global localisation: no candidate nodes");
-  for (std::uint32_t c : candidates)
-    if (c >= route_nodes)
-      return fail(ErrorCode::invalid_argument, fmt::format("global localisation: node {} is not in the map ({} nodes)", c, route_nodes));
-  return GlobalLocaliser(std::move(candidates), route_nodes, config);
+std::string GlobalFix::describe_top() const {
+  std::string s;
+  for (std::size_t i = 0; i < top_count; ++i)
+    s += fmt::format("{}node {} ({:.3f})", i ? ", " : "", top[i].node, top[i].score);
+  return s;
 }
 
-GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> candidates, std::size_t route_nodes,
+Result<GlobalLocaliser> GlobalLocaliser::make(std::vector<std::uint32_t> hypotheses, std::span<const MapNode> nodes,
+                                              const GlobalLocaliserConfig& config) {
+  if (auto ok = validate(config); !ok) return fail(ok.error().code, "global localisation: " + ok.error().message);
+  if (hypotheses.empty()) return fail(ErrorCode::invalid_argument, "global localisation: no hypotheses");
+  for (std::uint32_t h : hypotheses)
+    if (h >= nodes.size())
+      return fail(ErrorCode::invalid_argument, fmt::format("global localisation: node {} is not in the map ({} nodes)", h, nodes.size()));
+  return GlobalLocaliser(std::move(hypotheses), nodes, config);
+}
+
+GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::span<const MapNode> nodes,
                                  const GlobalLocaliserConfig& config)
-    : candidates_(std::move(candidates)), route_nodes_(route_nodes), config_(config), sum_(candidates_.size(), 0.0) {
+    : hypotheses_(std::move(hypotheses)),
+      route_nodes_(nodes.size()),
+      config_(config),
+      sum_(hypotheses_.size(), 0.0),
+      slot_(hypotheses_.size(), -1),
+      seen_(nodes.size(), 0) {
+  poses_.reserve(nodes.size());
+  for (const MapNode& m : nodes) poses_.push_back(m.T_odom_base);
+  wanted_.reserve(hypotheses_.size());
   last_.min_score = config_.min_score;
   last_.margin_needed = config_.margin;
+  last_.hypotheses = hypotheses_.size();
 }
 
 void GlobalLocaliser::reset() noexcept {
   std::fill(sum_.begin(), sum_.end(), 0.0);
   frames_ = 0;
   last_crept_m_ = -1.0;
+  prepared_ = false;
   last_ = GlobalFix{};
   last_.min_score = config_.min_score;
   last_.margin_needed = config_.margin;
+  last_.hypotheses = hypotheses_.size();
 }
 
 double GlobalLocaliser::crept_m(const Pose2& T_odom_base) const noexcept {
@@ -65,47 +150,102 @@ bool GlobalLocaliser::wants(const Pose2& T_odom_base) const noexcept {
   return frames_ == 0 || crept_m(T_odom_base) - last_crept_m_ >= config_.step_m;
 }
 
+std::size_t GlobalLocaliser::shift(const Pose2& T_odom_base) const noexcept {
+  return static_cast<std::size_t>(std::llround(crept_m(T_odom_base) / config_.node_spacing_m));
+}
+
+std::size_t GlobalLocaliser::node_after(std::size_t i, std::size_t n) const noexcept {
+  const std::size_t at = hypotheses_[i] + n;
+  if (config_.circular) return at % route_nodes_;
+  return at < route_nodes_ ? at : route_nodes_;
+}
+
+std::size_t GlobalLocaliser::apart(std::size_t a, std::size_t b) const noexcept {
+  const std::size_t ha = hypotheses_[a], hb = hypotheses_[b];
+  const std::size_t d = ha > hb ? ha - hb : hb - ha;
+  return config_.circular ? std::min(d, route_nodes_ - d) : d;
+}
+
+bool GlobalLocaliser::rivals(std::size_t a, std::size_t b, std::size_t n) const noexcept {
+  if (apart(a, b) <= static_cast<std::size_t>(config_.exclusion_nodes)) return false;
+  const Pose2& pa = poses_[std::min(node_after(a, n), route_nodes_ - 1)];
+  const Pose2& pb = poses_[std::min(node_after(b, n), route_nodes_ - 1)];
+  const double heading_deg = std::abs(wrap_angle(pa.yaw_rad - pb.yaw_rad)) * 180.0 / std::numbers::pi;
+  return (pa.t() - pb.t()).norm() > config_.rival_distance_m || heading_deg > config_.rival_heading_deg;
+}
+
+std::span<const std::uint32_t> GlobalLocaliser::nodes_for(const Pose2& T_odom_base) {
+  const std::size_t n = frames_ == 0 ? 0 : shift(T_odom_base);
+  wanted_.clear();
+  for (std::size_t i = 0; i < hypotheses_.size(); ++i) {
+    const std::size_t at = node_after(i, n);
+    if (at < route_nodes_ && !seen_[at]) seen_[at] = 1, wanted_.push_back(static_cast<std::uint32_t>(at));
+  }
+  std::sort(wanted_.begin(), wanted_.end());
+  for (std::uint32_t w : wanted_) seen_[w] = 0;
+  for (std::size_t i = 0; i < hypotheses_.size(); ++i) {
+    const std::size_t at = node_after(i, n);
+    slot_[i] = at < route_nodes_ ? static_cast<std::int32_t>(std::lower_bound(wanted_.begin(), wanted_.end(), at) - wanted_.begin()) : -1;
+  }
+  wanted_shift_ = n;
+  prepared_ = true;
+  return wanted_;
+}
+
 Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const CandidateMatch> matches) {
-  const std::size_t n = candidates_.size();
-  if (matches.size() != n)
-    return fail(ErrorCode::invalid_argument, fmt::format("global localisation: {} candidates but {} matches", n, matches.size()));
+  const std::size_t n_crept = frames_ == 0 ? 0 : shift(T_odom_base);
+  if (!prepared_ || n_crept != wanted_shift_)
+    return fail(ErrorCode::state, "global localisation: add() needs nodes_for() of the same pose first");
+  if (matches.size() != wanted_.size())
+    return fail(ErrorCode::invalid_argument,
+                fmt::format("global localisation: {} nodes to match but {} matches", wanted_.size(), matches.size()));
+  prepared_ = false;
   if (frames_ == 0) origin_ = T_odom_base;
   const double crept = crept_m(T_odom_base);
   last_crept_m_ = crept;
-  const auto n_crept = static_cast<std::size_t>(std::llround(crept / config_.node_spacing_m));
-  // Hypothesis j now stands at candidate j + n_crept; past the end of an open route it scores 0.
-  for (std::size_t j = 0; j < n; ++j) {
-    if (config_.circular) sum_[j] += matches[(j + n_crept) % n].score;
-    else sum_[j] += j + n_crept < n ? matches[j + n_crept].score : 0.0;
-  }
+  // A hypothesis whose node is past an open route's end scores 0 for this frame.
+  const std::size_t h = hypotheses_.size();
+  for (std::size_t i = 0; i < h; ++i) sum_[i] += slot_[i] >= 0 ? matches[static_cast<std::size_t>(slot_[i])].score : 0.0;
   ++frames_;
   std::size_t best = 0;
-  for (std::size_t j = 1; j < n; ++j)
-    if (sum_[j] > sum_[best]) best = j;
-  const auto ex = static_cast<std::size_t>(config_.exclusion_nodes);
+  for (std::size_t i = 1; i < h; ++i)
+    if (sum_[i] > sum_[best]) best = i;
   double second = -1e9;
-  std::size_t second_at = 0;
-  for (std::size_t j = 0; j < n; ++j) {
-    // Rivals are more than `ex` candidates away (around the loop on a circular route).
-    const std::size_t d = j > best ? j - best : best - j;
-    const bool rival = config_.circular ? std::min(d, n - d) > ex : (j + ex < best || j > best + ex);
-    if (rival && sum_[j] > second) second = sum_[j], second_at = j;
-  }
+  std::size_t second_at = best;
+  for (std::size_t i = 0; i < h; ++i)
+    if (sum_[i] > second && rivals(i, best, n_crept)) second = sum_[i], second_at = i;
   const double frames = static_cast<double>(frames_);
   const double best_mean = sum_[best] / frames;
-  const double margin = n > 2 * ex + 1 ? best_mean - second / frames : best_mean;
-  auto now = [&](std::size_t j) { return config_.circular ? (j + n_crept) % n : std::min(n - 1, j + n_crept); };
+  const bool has_rival = second_at != best;
+  const double margin = has_rival ? best_mean - second / frames : best_mean;
+  auto now = [&](std::size_t i) { return std::min(node_after(i, n_crept), route_nodes_ - 1); };
 
   GlobalFix f;
-  f.node = candidates_[now(best)];
+  f.node = now(best);
   f.score = best_mean;
-  f.runner_up_node = candidates_[now(second_at)];
+  f.has_rival = has_rival;
+  f.runner_up_node = now(second_at);
   f.runner_up_score = best_mean - margin;
   f.margin = margin;
   f.frames = frames_;
   f.crept_m = crept;
   f.min_score = config_.min_score;
   f.margin_needed = config_.margin;
+  f.hypotheses = h;
+  // The best few, each more than exclusion_nodes along the route from those before it.
+  const auto ex = static_cast<std::size_t>(config_.exclusion_nodes);
+  std::array<std::size_t, GlobalFix::kTop> picked{};
+  while (f.top_count < GlobalFix::kTop) {
+    std::size_t pick = h;
+    for (std::size_t i = 0; i < h; ++i) {
+      bool ok = true;
+      for (std::size_t k = 0; k < f.top_count && ok; ++k) ok = apart(i, picked[k]) > ex;
+      if (ok && (pick == h || sum_[i] > sum_[pick])) pick = i;
+    }
+    if (pick == h) break;
+    picked[f.top_count] = pick;
+    f.top[f.top_count++] = {static_cast<std::uint32_t>(now(pick)), sum_[pick] / frames};
+  }
   if (crept < config_.min_creep_m) f.status = FixStatus::creeping;
   else if (best_mean < config_.min_score) f.status = FixStatus::below_min_score;
   else if (margin < config_.margin) f.status = FixStatus::not_distinct;

@@ -24,6 +24,7 @@ struct RunOutcome {
   bool reached_end = false;  ///< the mission reached the last goal of the route
   bool collided = false;     ///< the robot hit something (simulator contact, bumper, operator's e-stop for a collision)
   bool lost = false;         ///< lost detection stopped the repeat
+  bool not_localised = false;  ///< global localisation refused to start the repeat
   bool off_route = false;    ///< the robot left the taught path by more than the run's bound (it would need an operator)
   bool timed_out = false;    ///< the run exceeded its time budget
   bool aborted = false;      ///< the operator aborted the repeat
@@ -33,7 +34,7 @@ struct RunOutcome {
 /// Whether a run succeeded and, if not, why.
 struct Verdict {
   bool success = false;                        ///< reached the end, no collision, not lost, no timeout
-  std::optional<std::string> failure_reason;   ///< "collision", "lost", "off_route", "timeout", "fault", "aborted" or "incomplete"
+  std::optional<std::string> failure_reason;   ///< "collision", "not_localised", "lost", "off_route", "timeout", "fault", "aborted" or "incomplete"
 };
 
 /// Applies the success criteria. A run with several failures reports the first of collision,

@@ -18,6 +18,7 @@
 #include "evtr/map/map_store.hpp"
 #include "evtr/map/teach_recorder.hpp"
 #include "evtr/match/matcher.hpp"
+#include "evtr/repeat/global_localiser.hpp"
 #include "evtr/repeat/localiser.hpp"
 
 namespace evtr::app {
@@ -93,6 +94,22 @@ struct BaselineSection {
   double lost_score = 0.05;         ///< below this best NCC the robot may be lost (our addition)
 };
 
+/// Global localisation at a repeat's start and after lost, for every method (docs/repeat.md,
+/// "Starting").
+struct LocaliseSection {
+  double start_radius_m = 3.0;      ///< at-start and near priors: hypotheses within this of the node, along the route (and in space on closed routes)
+  double speed_mps = 0.15;          ///< creep speed (event methods)
+  double min_creep_m = 0.3;         ///< creep at least this far before deciding (event methods)
+  double max_creep_m = 4.0;         ///< creep at most this far while the hypotheses do not separate, then refuse (event methods)
+  double step_m = 0.02;             ///< score one frame per this much creeping
+  double margin = 0.02;             ///< the best hypothesis must beat every rival by this mean score
+  double anywhere_margin = 0.04;    ///< ... by this with the whole route as hypotheses (more rivals: a higher best rival by chance)
+  int exclusion_nodes = 3;          ///< hypotheses this close to the best along the route are not rivals
+  double rival_distance_m = 1.0;    ///< nor are those that put the robot this close to the best's place ...
+  double rival_heading_deg = 45.0;  ///< ... heading within this of it
+  double gray_timeout_s = 2.0;      ///< the NCC baselines (which do not creep) refuse after this long
+};
+
 /// Which controller drives the repeat.
 enum class ControllerKind { smc, polar };
 
@@ -114,6 +131,7 @@ struct Config {
   TeachSection teach;              ///< teach node spacing
   RepeatSection repeat;            ///< repeat localiser
   BaselineSection baseline;        ///< localiser of the NCC baselines
+  LocaliseSection localise;        ///< global localisation
   ControlSection control;          ///< controllers
   scout::ScoutOptions scout;       ///< the Scout Mini driver (its base_limits: see scout_options())
   evk4::CameraSettings camera;     ///< the EVK4: biases, ROI, event rate control
@@ -122,6 +140,10 @@ struct Config {
   MatchConfig match_config() const noexcept;
   /// The core localiser parameters for a map with goal spacing Delta_d, circular or not.
   LocaliserConfig localiser_config(double goal_spacing_m, bool circular) const noexcept;
+  /// The core global localisation parameters for a map with node spacing Delta_d, a method's
+  /// min_score (repeat's or baseline's global_min_score), creeping (the event methods) or deciding
+  /// on the first frame (the NCC baselines), circular or not.
+  GlobalLocaliserConfig global_config(double node_spacing_m, double min_score, bool creeps, bool circular) const noexcept;
   /// The polar controller parameters (with the repeat speed).
   PolarConfig polar_config() const noexcept;
   /// The sliding mode controller parameters (with the repeat speed).

@@ -33,6 +33,9 @@ struct LiveRepeatOptions {
   /// A fault (camera stall, base link lost) ends the run at once (headless: nobody can reset it);
   /// false: it latches until a reset, which then ends the run (a front-end's operator).
   bool end_on_fault = true;
+  /// A refused start ends the run as not_localised (headless); false: the robot waits, stopped,
+  /// for the operator's localise_at or abort (a front-end's operator).
+  bool end_on_refusal = true;
   const std::atomic<bool>* interrupt = nullptr;  ///< when set (Ctrl-C), the repeat is aborted
   /// Called on the control loop with every published snapshot (a front-end that must react at a
   /// given tick, such as a test; it must not block).

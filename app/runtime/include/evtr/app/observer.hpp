@@ -58,8 +58,21 @@ class RepeatObserver {
   /// Records a step (a trajectory row, into `recorder`) and checks whether the run ends here;
   /// true when it does (outcome() and res.detail say why).
   bool step(const ObservedStep& s, const RepeatPipeline& pipe, RunRecorder& recorder, SimRepeatResult& res);
-  /// Global localisation (re)started the repeat: the node tracker searches the whole route again.
-  void on_localised() { tracker_.reset(); }
+  /// Global localisation (re)started the repeat: the node tracker searches the whole route again;
+  /// after the first, the next step with ground truth checks the start (start_check()).
+  void on_localised() {
+    tracker_.reset();
+    if (!start_checked_) start_pending_ = true;
+  }
+  /// How the first (re)localisation compares with the ground truth at that moment: the node the
+  /// robot truly stood at (the nearest taught node heading within 45 degrees of it) and the
+  /// distance from it to where the chosen start node truly is. Nothing without ground truth or
+  /// before a start.
+  struct StartCheck {
+    std::int64_t truth_node = -1;  ///< the node the robot truly stood at
+    double error_m = 0.0;          ///< ground-truth distance from the robot to the start node
+  };
+  const std::optional<StartCheck>& start_check() const noexcept { return start_check_; }
   /// The run ends now for a reason of the driver's (refused start, aborted): sets the outcome.
   void end(const RunOutcome& outcome) { outcome_ = outcome; }
   /// How the run ended.
@@ -88,6 +101,9 @@ class RepeatObserver {
   double goal_err_max_ = 0.0;
   std::uint64_t goal_err_n_ = 0, goal_err_ok_ = 0;
   std::int64_t furthest_goal_ = 0;  // the furthest goal while repeating, laps counted on (the progress without ground truth)
+  std::vector<Pose2> node_truth_;   // ground truth at each node (for the start check)
+  bool start_pending_ = false, start_checked_ = false;
+  std::optional<StartCheck> start_check_;
 };
 
 /// The default time budget of a repeat: three times the nominal drive and turn time of `laps`

@@ -10,6 +10,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "evtr/app/config.hpp"
@@ -26,23 +27,24 @@
 
 namespace evtr::app {
 
-/// How a repeat starts and localises (the CLI's --no-global, --localise-* flags).
+/// How a repeat starts and localises (the CLI's --start-prior, --no-global). How global
+/// localisation creeps and decides is the config's `localise` section.
 struct RepeatPipelineOptions {
   RepeatMethod method = RepeatMethod::event;  ///< what repeats
   double speed_mps = 0.5;             ///< repeat speed (> 0, at most the velocity limit)
-  bool global_localisation = true;    ///< localise against every node at the start (off: start at node 0)
-  double localise_speed_mps = 0.15;   ///< creep speed while localising (event methods)
-  double localise_min_m = 0.3;        ///< creep at least this far before deciding (event methods)
-  double localise_max_m = 2.0;        ///< give up after creeping this far (event methods)
-  double localise_step_m = 0.02;      ///< score one frame per this much creeping
-  double global_margin = 0.02;        ///< the best hypothesis must beat its rivals by this mean score
-  double gray_localise_s = 2.0;       ///< the NCC baselines (which do not creep) give up after this long
+  bool global_localisation = true;    ///< localise at the start (off: start at `start_node`, or node 0)
+  StartPrior prior = StartPrior::at_start;  ///< where the robot is believed to be (docs/repeat.md, "Starting")
+  std::size_t prior_node = 0;         ///< the node of StartPrior::near
+  std::optional<std::size_t> start_node;  ///< start here without localising (localise_at; global_localisation off: node 0 unless set)
   std::optional<Pose2> T_base_camera; ///< camera on the base (default: repeat.camera_x_m, camera_y_m)
   double gray_rate_hz = 30.0;         ///< conventional camera rate (the baselines' per-image gains)
   bool circular = false;              ///< the route closes on itself: after the last node comes node 0
   std::optional<Pose2> T_last_first;  ///< circular: the step from the last node to node 0 (route_closure; default: the odometry's)
   std::uint32_t laps = 1;             ///< times round: more than one needs `circular`; the repeat ends after them
   bool measure_plans = true;          ///< FFTW plans by timing (false: bit-identical runs; MatchConfig)
+  /// A refused start stays localising, the robot stopped, until the operator sends localise_at
+  /// or aborts (a front-end's operator); false: it ends the mission (headless: nobody to ask).
+  bool wait_on_refusal = false;
 };
 
 /// Errors for options a pipeline cannot run with, named by their command-line flags.
@@ -73,6 +75,10 @@ class RepeatPipeline {
   Result<void> start(const Pose2& T_odom_base, TimeUs t_us);
   /// Resumes from lost: global localisation over a window around the last goal, then repeating.
   Result<void> resume(const Pose2& T_odom_base, TimeUs t_us);
+  /// localise_at: the operator says the robot is at `node` now. While localising (a refused
+  /// start waits there with wait_on_refusal), the repeat starts there at once. Errors name a node
+  /// outside the map or another state.
+  Result<void> localise_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us);
 
   /// An operator's command (pause, resume from paused, or from lost: relocalises, abort, estop,
   /// reset), the runtime's fault, or a pause the base asked for (RC override), with `why` for
@@ -90,7 +96,8 @@ class RepeatPipeline {
   bool localising() const noexcept { return mission_.state() == MissionState::localising; }
   /// True while frames are matched against window() and applied.
   bool repeating() const noexcept { return mission_.state() == MissionState::repeating; }
-  /// The start was refused: global localisation gave up (reason() says why).
+  /// The start was refused: global localisation gave up (reason() says why). With
+  /// wait_on_refusal the mission stays localising (the robot stopped) until localise_at or abort.
   bool refused() const noexcept { return refused_; }
   /// One line on why the mission is in its state (a refusal, lost), empty otherwise.
   const std::string& reason() const noexcept { return reason_; }
@@ -98,8 +105,16 @@ class RepeatPipeline {
   /// One frame while localising, taken at odometry pose `T_odom_base`: matched against every
   /// candidate (synchronously) when global localisation wants it.
   Result<void> localise(const RepeatFrame& frame, const Pose2& T_odom_base);
+  /// The start's global localisation, as it decided (localised or refused); none before, or
+  /// when the start did not localise.
+  const std::optional<GlobalFix>& start_fix() const noexcept { return start_fix_; }
+  /// True while localising after lost (a window around the last goal), false for a start.
+  bool relocalising() const noexcept { return relocalising_; }
   /// Global localisation's last decision.
   const GlobalFix& global_fix() const noexcept { return global_.last(); }
+  /// How far the robot has crept since localising began, and the most it may creep.
+  double crept_m(const Pose2& T_odom_base) const noexcept { return (T_odom_base.t() - localise_from_.t()).norm(); }
+  double max_creep_m() const noexcept { return creeps_ ? localise_.max_creep_m : 0.0; }
   /// The node the last (re)localisation started at.
   std::optional<std::size_t> start_node() const noexcept { return start_node_; }
   /// Laps completed: times the robot reached the node before the one it started from (on an
@@ -143,8 +158,8 @@ class RepeatPipeline {
  private:
   RepeatPipeline(RepeatMatcher matcher, Localiser localiser, GlobalLocaliser global, PolarController polar,
                  SlidingModeController smc, const Config& config, const RepeatPipelineOptions& options);
-  Result<void> begin_localising(std::vector<std::uint32_t> candidates, bool whole_route, const Pose2& T_odom_base,
-                                TimeUs t_us);
+  Result<void> begin_localising(std::vector<std::uint32_t> hypotheses, const Pose2& T_odom_base, TimeUs t_us);
+  Result<void> start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us);
   void follow_localiser();
   void track_laps();
   void set_last_lap(bool last);
@@ -158,6 +173,9 @@ class RepeatPipeline {
   bool use_polar_ = false;
   RepeatPipelineOptions options_;
   double brake_mps2_ = 0.0;
+  LocaliseSection localise_;       // the config's localise section
+  GlobalLocaliserConfig global_config_;  // how every (re)localisation decides
+  bool creeps_ = true;             // the event methods creep; the NCC baselines decide on the first frame
   VelocityCommand last_cmd_{};     // the controller's last command (set_config keeps the ramp from it)
   std::vector<double> to_stop_m_;  // arc length from each node to the next stop node
   // Laps (circular maps): the goal's index unwrapped over laps, and where the first localisation
@@ -168,6 +186,8 @@ class RepeatPipeline {
   std::int64_t start_u_ = 0, goal_u_ = 0;
   Mission mission_;
   bool refused_ = false;
+  bool relocalising_ = false;
+  std::optional<GlobalFix> start_fix_;
   std::string reason_;
   std::string localisation_;
   std::optional<std::size_t> start_node_;

@@ -53,15 +53,22 @@ struct RepeatStartCommand {
   std::uint32_t laps = 1;            ///< times round a closed route
   bool global_localisation = true;   ///< false: start at node 0
   double speed_mps = 0.0;            ///< repeat speed (0: the teach's)
+  std::string start = "at-start";    ///< where the robot is believed to be: at-start, anywhere or near:NODE (parse_start_prior)
+};
+
+/// The operator says where the robot is: a repeat that is localising, or whose start was refused,
+/// starts at `node` at once (docs/repeat.md, "Starting").
+struct LocaliseAtCommand {
+  std::uint32_t node = 0;  ///< map node
 };
 
 /// One command.
 using RuntimeCommand =
     std::variant<PauseCommand, ResumeCommand, AbortCommand, EStopCommand, ResetCommand, TeleopCommand, SetParamCommand,
-                 TeachStopCommand, TeachStartCommand, RepeatStartCommand>;
+                 TeachStopCommand, TeachStartCommand, RepeatStartCommand, LocaliseAtCommand>;
 
 /// "pause", "resume", "abort", "estop", "reset", "teleop", "set_param", "teach_stop", "teach_start",
-/// "repeat_start".
+/// "repeat_start", "localise_at".
 std::string_view command_name(const RuntimeCommand& command) noexcept;
 
 /// True for the commands that can move the robot or change what it does, which only the holder of

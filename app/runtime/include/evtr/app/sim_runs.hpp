@@ -81,12 +81,10 @@ struct SimRepeatOptions {
   double control_rate_hz = 50.0;   ///< controller and log rate
   double max_duration_s = 0.0;     ///< time budget (0: 3x the nominal time + 60 s)
   std::optional<Pose2> start;      ///< start pose in the world (default: the taught start)
-  bool global_localisation = true; ///< localise against every node at the start (off: start at node 0)
-  double localise_speed_mps = 0.15;   ///< creep speed while looking for the first event frames
-  double localise_min_m = 0.3;     ///< creep at least this far before deciding (event methods)
-  double localise_max_m = 2.0;     ///< give up localising after creeping this far
-  double localise_step_m = 0.02;   ///< match one frame per this much creeping
-  double global_margin = 0.02;     ///< the best hypothesis must beat every one more than 3 nodes away by this mean score
+  bool global_localisation = true; ///< localise at the start (off: start at node 0); the config's localise section says how
+  StartPrior prior = StartPrior::at_start;  ///< where the robot is believed to be (--start-prior)
+  std::size_t prior_node = 0;      ///< the node of StartPrior::near
+  std::optional<std::size_t> start_node;  ///< start at this node without localising (--start-node)
   std::optional<double> odom_scale;  ///< overrides sim::RobotConfig::odom_scale (odometry scale error; default 1)
   double off_route_m = 1.0;        ///< fail ("off_route") once the robot is this far from the taught path (0: never)
   std::uint32_t laps = 1;          ///< times round the route (more than one: a map whose route closes, map_closure())
@@ -164,6 +162,10 @@ struct SimRepeatResult {
   std::int64_t start_node = -1;          ///< node the repeat started from
   bool localisation_failed = false;      ///< global localisation refused to start
   std::string localisation;              ///< how global localisation decided (empty when it was not used)
+  std::string start_prior;               ///< where the robot was believed to be (at-start, near:NODE, anywhere; empty: not localised)
+  std::optional<GlobalFix> start_fix;    ///< global localisation's last decision at the start (none without it)
+  std::int64_t start_truth_node = -1;    ///< the node the robot truly stood at when it started (ground truth; -1 without)
+  std::optional<double> start_error_m;   ///< ground-truth distance from the robot to its start node then
   double duration_s = 0.0;               ///< simulated time
   double wall_s = 0.0;                   ///< wall-clock time
   std::uint64_t frames = 0;              ///< frames made (event or conventional)
@@ -182,6 +184,9 @@ struct SimRepeatResult {
   /// is the mission's and the progress its goals'.
   bool has_truth = true;
 };
+
+/// The start's fields of `res` (start_prior, start_fix) from a pipeline that has run.
+void set_start_fields(const RepeatPipeline& pipe, SimRepeatResult& res);
 
 /// A taught map with what the simulator needs to repeat it.
 struct SimMap {

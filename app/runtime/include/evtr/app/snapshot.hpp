@@ -15,6 +15,7 @@
 #include "evtr/control/robot_base.hpp"
 #include "evtr/frames/frame.hpp"
 #include "evtr/match/matcher.hpp"
+#include "evtr/repeat/global_localiser.hpp"
 #include "evtr/repeat/localiser.hpp"
 #include "evtr/repeat/mission.hpp"
 
@@ -30,6 +31,22 @@ struct MatchSnapshot {
   CorrelationCurves curves;            ///< one correlation curve per node, P_j(d) for d = -half .. +half (compressed columns)
   Correction correction;               ///< what the localiser did (u, dtheta, drho, ...)
   std::vector<double> weights;         ///< one per node: its along-path weight (Eq. 8), max(0, value - rho_bar)
+};
+
+/// Global localisation while a repeat starts (or relocalises): what the operator needs to help a
+/// refused start (docs/repeat.md, "Starting").
+struct LocalisationSnapshot {
+  std::string prior;                 ///< "at-start", "near" or "anywhere" (a relocalisation: its window)
+  std::size_t hypotheses = 0;        ///< hypotheses the prior allows
+  int frames = 0;                    ///< frames scored so far
+  double crept_m = 0.0;              ///< crept so far ...
+  double max_creep_m = 0.0;          ///< ... of at most this (0: the NCC baselines, which do not creep)
+  std::string status;                ///< "creeping", "below_min_score", "not_distinct", "end_of_route" or "localised"
+  bool refused = false;              ///< gave up: waiting for the operator's localise_at or abort
+  double margin = 0.0;               ///< best - runner-up mean score ...
+  double margin_needed = 0.0;        ///< ... needed
+  double min_score = 0.0;            ///< the best must reach this
+  std::vector<Hypothesis> best;      ///< the best hypotheses, best first: node (its stored frame: the map's) and mean score
 };
 
 /// One line of the warnings ring.
@@ -55,6 +72,7 @@ struct RuntimeSnapshot {
   std::uint32_t laps_completed = 0;      ///< laps completed so far
   VelocityCommand command;               ///< the command sent to the base
   std::optional<MatchSnapshot> match;    ///< the latest applied match
+  std::optional<LocalisationSnapshot> localisation;  ///< while localising: the hypotheses
   double event_rate_hz = 0.0;            ///< camera events per second (recent)
   double frame_rate_hz = 0.0;            ///< frames per second (recent)
   double correction_rate_hz = 0.0;       ///< applied corrections per second (recent)
