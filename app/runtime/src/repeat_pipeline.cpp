@@ -138,12 +138,12 @@ Result<void> RepeatPipeline::start(const Pose2& T_odom_base, TimeUs t_us) {
   localisation_.clear();
   start_node_.reset();
   start_fix_.reset();
+  relocalising_ = false;
   laps_started_ = false;
   reached_end_ = false;
   if (last_lap_) set_last_lap(false);
   if (options_.start_node) return start_at(*options_.start_node, T_odom_base, t_us);
   if (options_.method == RepeatMethod::odom || !options_.global_localisation) return start_at(0, T_odom_base, t_us);
-  relocalising_ = false;
   const auto nodes = localiser_.nodes();
   auto hypotheses = prior_hypotheses(nodes, options_.prior, options_.prior_node, localise_.start_radius_m, options_.circular,
                                      options_.circular ? closing_m() : 0.0);

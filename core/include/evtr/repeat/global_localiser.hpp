@@ -116,8 +116,6 @@ class GlobalLocaliser {
   static Result<GlobalLocaliser> make(std::vector<std::uint32_t> hypotheses, std::span<const MapNode> nodes,
                                       const GlobalLocaliserConfig& config);
 
-  /// The hypotheses, in route order.
-  std::span<const std::uint32_t> hypotheses() const noexcept { return hypotheses_; }
   /// True when a frame taken at odometry pose `T_odom_base` should be scored: the first frame,
   /// then one per step_m of creeping.
   bool wants(const Pose2& T_odom_base) const noexcept;
