@@ -252,6 +252,63 @@ TEST(GlobalLocaliser, ListsTheBestHypothesesApart) {
   EXPECT_EQ(f.hypotheses, 60u);
 }
 
+TEST(GlobalLocaliser, TheRoomAheadEndsWhereAHypothesisInTheRunningTurns) {
+  // Straight on to a turning node at 20: from node 3 that is 3.4 m less the distance crept.
+  auto route = line(60);
+  route[20].kind = NodeKind::turning;
+  auto g = GlobalLocaliser::make(nodes(60), route, config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 60, 3, 0.5, 0.7, 0.2);
+  ASSERT_EQ(f.status, FixStatus::localised);
+  EXPECT_NEAR(f.room_m, 3.4 - f.crept_m, 1e-9);
+  EXPECT_EQ(f.room_node, 20u);
+  // An alias 24 nodes on, as good as the truth, turns sooner (at 40, 2.6 m from 27): it bounds the room.
+  route[20].kind = NodeKind::normal;
+  route[40].kind = NodeKind::turning;
+  auto h = GlobalLocaliser::make(nodes(60), route, config());
+  ASSERT_TRUE(h);
+  const GlobalFix a = creep(*h, 60, 3, 1.0, 0.6, 0.2, 24, 0.6);
+  ASSERT_EQ(a.status, FixStatus::not_distinct);
+  EXPECT_NEAR(a.room_m, 2.6 - a.crept_m, 0.2 + 1e-9);  // the alias's own start node is 26-28
+  EXPECT_EQ(a.room_node, 40u);
+  // A weak alias is out of the running: the truth's straight route (to the end at 59) is the room.
+  auto k = GlobalLocaliser::make(nodes(60), route, config());
+  ASSERT_TRUE(k);
+  const GlobalFix b = creep(*k, 60, 3, 1.0, 0.6, 0.2, 24, 0.3);
+  EXPECT_GT(b.room_m, 2.6);
+  // A route that steps 0.3 m sideways at node 30 leaves the straight line there.
+  auto bend = line(60);
+  for (std::size_t i = 30; i < 60; ++i) bend[i].T_odom_base.y_m = 0.3;
+  auto m = GlobalLocaliser::make(nodes(60), bend, config());
+  ASSERT_TRUE(m);
+  const GlobalFix c = creep(*m, 60, 3, 0.5, 0.7, 0.2);
+  EXPECT_NEAR(c.room_m, 0.2 * 26 - c.crept_m, 1e-9);  // the last node on the line is 29
+  EXPECT_EQ(c.room_node, 29u);
+}
+
+TEST(GlobalLocaliser, AHypothesisWhoseRouteTurnsWhileTheRobotCreepsStraightIsOut) {
+  // Nodes 27..33 are an in-place turn (15 degrees a node), then the route goes on at 90 degrees.
+  auto route = line(60);
+  for (std::size_t i = 27; i < 60; ++i) {
+    const bool turning = i <= 33;
+    route[i].T_odom_base = turning ? Pose2{0.2 * 27, 0.0, 0.2618 * static_cast<double>(i - 27)}
+                                   : Pose2{0.2 * 27, 0.2 * static_cast<double>(i - 33), 1.5708};
+    route[i].kind = turning ? NodeKind::turning : NodeKind::normal;
+  }
+  // The frames at 3.. look as much like the turn's nodes 27.. (a corner seen from afar): with the
+  // odometry's straight creep, the turn's hypotheses cannot be where the robot is.
+  auto g = GlobalLocaliser::make(nodes(60), route, config());
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 60, 3, 2.0, 0.6, 0.2, 24, 0.6);
+  EXPECT_EQ(f.status, FixStatus::localised) << f.describe();
+  EXPECT_LT(f.node, 10u);
+  for (std::size_t i = 0; i < f.top_count; ++i) EXPECT_LT(f.top[i].node, 27u) << f.describe_top();
+  // On a straight route the same alias is a rival, and it refuses.
+  auto h = GlobalLocaliser::make(nodes(60), line(60), config());
+  ASSERT_TRUE(h);
+  EXPECT_EQ(creep(*h, 60, 3, 2.0, 0.6, 0.2, 24, 0.6).status, FixStatus::not_distinct);
+}
+
 TEST(StartPrior, AtStartIsTheNodesWithinTheRadiusAlongTheRoute) {
   const auto route = line(50);
   auto a = prior_hypotheses(route, StartPrior::at_start, 17, 1.0, false, 0.0);  // at-start ignores the node

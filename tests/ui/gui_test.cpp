@@ -94,6 +94,13 @@ TEST(Gui, ScriptErrorsNameTheLine) {
   EXPECT_EQ((*ok)[1].value, 5.0);
   EXPECT_EQ((*ok)[1].timeout_s, 20.0);
   EXPECT_EQ((*ok)[3].arg, "a b.png");
+  auto refused = parse_script("until refused 30\n", "s.txt");
+  ASSERT_TRUE(refused) << refused.error().message;
+  EXPECT_EQ((*refused)[0].kind, ScriptStep::Kind::until_refused);
+  EXPECT_EQ((*refused)[0].timeout_s, 30.0);
+  auto bad_until = parse_script("until lunch\n", "s.txt");
+  ASSERT_FALSE(bad_until);
+  EXPECT_NE(bad_until.error().message.find("expected state, nodes, teleop or refused"), std::string::npos);
 }
 
 std::unique_ptr<app::Runtime> smoke_runtime(const test::TempDir& dir, const Clock& clock, const app::Config& config = {}) {
@@ -151,6 +158,7 @@ TEST(Gui, AnotherClientDrivesThisWindowStillStopsThenTakesControl) {
   std::string control_watching, control_last;
   o.on_frame = [&](const FrameReport& f) {
     ++frames;
+    rt->control().heard("tab-a");  // the tab is open and polling, however slow this build's frames are
     const bool estop = f.snapshot && f.snapshot->state == MissionState::estop;
     for (const ItemReport& i : f.items) {
       if (!estop && i.label == "Start teach" && i.enabled) ++start_enabled;
@@ -316,7 +324,7 @@ TEST(Gui, ARefusedStartShowsTheHypothesesAndStartsWhereTheOperatorSays) {
     until state idle 10
     click Start repeat
     until state localising 20
-    wait 5
+    until refused 60
     screenshot )" + (dir / "refused.png").string() + R"(
     click start hypothesis 1
     until state repeating 10
@@ -339,7 +347,7 @@ TEST(Gui, ARefusedStartShowsTheHypothesesAndStartsWhereTheOperatorSays) {
         saw_hypothesis_frame = saw_hypothesis_frame || i.text == std::to_string(s.localisation->best.front().node);
     }
     if (saw_button && s.state == MissionState::repeating) saw_repeating_after = true;
-    return f.frame < 5000;
+    return f.frame < 50000;  // the script ends it; this only bounds a hang
   };
   auto ran = run_gui(*rt, o);
   ASSERT_TRUE(ran) << ran.error().message;

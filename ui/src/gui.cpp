@@ -485,11 +485,13 @@ class ScriptRunner {
           break;
         case ScriptStep::Kind::until_state:
         case ScriptStep::Kind::until_nodes:
-        case ScriptStep::Kind::until_teleop: {
+        case ScriptStep::Kind::until_teleop:
+        case ScriptStep::Kind::until_refused: {
           const auto& snap = *report.snapshot;
           bool ok = false;
           if (s.kind == ScriptStep::Kind::until_state) ok = to_string(snap.state) == s.arg;
           else if (s.kind == ScriptStep::Kind::until_nodes) ok = static_cast<double>(snap.nodes) >= s.value;
+          else if (s.kind == ScriptStep::Kind::until_refused) ok = snap.localisation && snap.localisation->refused;
           else ok = snap.teleop_active;
           if (!ok) {
             if (waited > s.timeout_s)

@@ -78,7 +78,7 @@ Result<std::vector<ScriptStep>> parse_script(const std::string& text, const std:
     } else if (verb == "until") {
       std::string what, a, b;
       words >> what >> a >> b;
-      std::string timeout = what == "teleop" ? a : b;
+      std::string timeout = what == "teleop" || what == "refused" ? a : b;
       if (!timeout.empty() && !number(timeout, s.timeout_s)) return fail(fmt::format("until: bad timeout '{}'", timeout));
       if (what == "state") {
         if (!known_state(a)) return fail(fmt::format("until state: unknown state '{}'", a));
@@ -89,8 +89,10 @@ Result<std::vector<ScriptStep>> parse_script(const std::string& text, const std:
         s.kind = ScriptStep::Kind::until_nodes;
       } else if (what == "teleop") {
         s.kind = ScriptStep::Kind::until_teleop;
+      } else if (what == "refused") {
+        s.kind = ScriptStep::Kind::until_refused;
       } else {
-        return fail(fmt::format("until: expected state, nodes or teleop, got '{}'", what));
+        return fail(fmt::format("until: expected state, nodes, teleop or refused, got '{}'", what));
       }
     } else if (verb == "screenshot") {
       if (rest.empty()) return fail("screenshot: which file?");

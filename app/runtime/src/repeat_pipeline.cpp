@@ -359,12 +359,18 @@ VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, do
   if (localising() && refused_) return {};  // refused, waiting for the operator (wait_on_refusal)
   if (localising()) {
     const double crept = crept_m(o.T_odom_base);
-    const bool give_up = creeps_ ? crept > localise_.max_creep_m : t_us - localise_from_us_ > from_seconds(localise_.gray_timeout_s);
+    const GlobalFix& f = global_.last();
+    // Creeping stops where the route turns by a hypothesis still in the running (past min_creep_m).
+    const bool no_room = creeps_ && f.frames > 0 && f.crept_m >= global_.config().min_creep_m && f.room_m <= 0.0;
+    const bool give_up =
+        creeps_ ? crept > localise_.max_creep_m || no_room : t_us - localise_from_us_ > from_seconds(localise_.gray_timeout_s);
     if (give_up) {
-      const GlobalFix& f = global_.last();
       const std::string why = f.frames > 0 ? f.describe() : std::string("no frame yet");
-      reason_ = fmt::format("not localised after creeping {:.2f} m ({} hypotheses, {} start): {}", crept, f.hypotheses,
-                            to_string(options_.prior), why);
+      reason_ = fmt::format("not localised after creeping {:.2f} m ({} hypotheses, {} start{}): {}", crept, f.hypotheses,
+                            to_string(options_.prior),
+                            no_room ? fmt::format("; the route turns at node {} by a hypothesis still in the running", f.room_node)
+                                    : std::string(),
+                            why);
       if (f.top_count > 0)
         reason_ += fmt::format("; the best hypotheses: {}. If you know where the robot is, start there (localise_at NODE)",
                                f.describe_top());

@@ -122,9 +122,32 @@ GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::spa
       config_(config),
       sum_(hypotheses_.size(), 0.0),
       slot_(hypotheses_.size(), -1),
+      ok_(hypotheses_.size(), 1),
       seen_(nodes.size(), 0) {
   poses_.reserve(nodes.size());
   for (const MapNode& m : nodes) poses_.push_back(m.T_odom_base);
+  // The straight route ahead of each node: along its heading, up to the first turning node, the
+  // first node more than kStraightLateralM off that line, or the end of an open route.
+  const std::size_t n = nodes.size();
+  straight_m_.assign(n, 0.0);
+  bend_.assign(n, 0);
+  for (std::size_t k = 0; k < n; ++k) {
+    const Pose2& a = poses_[k];
+    const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
+    double ahead = 0.0;
+    std::size_t at = k;
+    for (std::size_t step = 1; step < n; ++step) {
+      const std::size_t j = k + step < n ? k + step : (config_.circular ? k + step - n : n);
+      if (j == n) break;
+      const Eigen::Vector2d d = poses_[j].t() - a.t();
+      const double along = c * d.x() + s * d.y(), lateral = -s * d.x() + c * d.y();
+      if (std::abs(lateral) > kStraightLateralM || along < ahead) break;
+      ahead = along, at = j;
+      if (nodes[j].kind == NodeKind::turning || ahead >= kMaxRoomM) break;
+    }
+    straight_m_[k] = std::min(ahead, kMaxRoomM);
+    bend_[k] = static_cast<std::uint32_t>(at);
+  }
   wanted_.reserve(hypotheses_.size());
   last_.min_score = config_.min_score;
   last_.margin_needed = config_.margin;
@@ -207,13 +230,25 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   const std::size_t h = hypotheses_.size();
   for (std::size_t i = 0; i < h; ++i) sum_[i] += slot_[i] >= 0 ? matches[static_cast<std::size_t>(slot_[i])].score : 0.0;
   ++frames_;
+  // The turn the odometry saw against each hypothesis's route over the same creep: a hypothesis
+  // whose route turned (an in-place turn) while the robot did not cannot be where it is.
+  const double odom_turn = wrap_angle(T_odom_base.yaw_rad - origin_.yaw_rad);
+  std::size_t consistent = 0;
+  for (std::size_t i = 0; i < h; ++i) {
+    const std::size_t at = std::min(node_after(i, n_crept), route_nodes_ - 1);
+    const double route_turn = wrap_angle(poses_[at].yaw_rad - poses_[hypotheses_[i]].yaw_rad);
+    ok_[i] = std::abs(wrap_angle(route_turn - odom_turn)) <= kTurnMismatchDeg * std::numbers::pi / 180.0 ? 1 : 0;
+    consistent += static_cast<std::size_t>(ok_[i]);
+  }
+  if (consistent == 0) std::fill(ok_.begin(), ok_.end(), char{1});
   std::size_t best = 0;
-  for (std::size_t i = 1; i < h; ++i)
-    if (sum_[i] > sum_[best]) best = i;
+  while (!ok_[best]) ++best;
+  for (std::size_t i = best + 1; i < h; ++i)
+    if (ok_[i] && sum_[i] > sum_[best]) best = i;
   double second = -1e9;
   std::size_t second_at = best;
   for (std::size_t i = 0; i < h; ++i)
-    if (sum_[i] > second && rivals(i, best, n_crept)) second = sum_[i], second_at = i;
+    if (ok_[i] && sum_[i] > second && rivals(i, best, n_crept)) second = sum_[i], second_at = i;
   const double frames = static_cast<double>(frames_);
   const double best_mean = sum_[best] / frames;
   const bool has_rival = second_at != best;
@@ -232,13 +267,23 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   f.min_score = config_.min_score;
   f.margin_needed = config_.margin;
   f.hypotheses = h;
+  // Room to creep on: the least straight route ahead among the hypotheses still in the running
+  // (within half the margin of the best: those that could yet lead).
+  f.room_m = kMaxRoomM;
+  f.room_node = now(best);
+  const double plausible = sum_[best] - 0.5 * config_.margin * frames;
+  for (std::size_t i = 0; i < h; ++i) {
+    if (!ok_[i] || sum_[i] < plausible) continue;
+    const double room = straight_m_[hypotheses_[i]] - crept;
+    if (room < f.room_m) f.room_m = room, f.room_node = bend_[hypotheses_[i]];
+  }
   // The best few, each more than exclusion_nodes along the route from those before it.
   const auto ex = static_cast<std::size_t>(config_.exclusion_nodes);
   std::array<std::size_t, GlobalFix::kTop> picked{};
   while (f.top_count < GlobalFix::kTop) {
     std::size_t pick = h;
     for (std::size_t i = 0; i < h; ++i) {
-      bool ok = true;
+      bool ok = ok_[i] != 0;
       for (std::size_t k = 0; k < f.top_count && ok; ++k) ok = apart(i, picked[k]) > ex;
       if (ok && (pick == h || sum_[i] > sum_[pick])) pick = i;
     }

@@ -7,8 +7,11 @@
 /// beats every rival by `margin`. A rival is a hypothesis that puts the robot somewhere else: more
 /// than `exclusion_nodes` along the route from the best, and more than `rival_distance_m` away from
 /// it or heading more than `rival_heading_deg` differently (a closed route's end, beside its start,
-/// is the same place). Which nodes are hypotheses is the start prior (prior_hypotheses()). Pure and
-/// synchronous: the caller matches, moves the robot and decides when to give up.
+/// is the same place). A hypothesis whose route turned over the creep by more than the odometry did
+/// is out of the running. Each decision says how much further the robot can creep straight and
+/// stay on the route by every hypothesis still in the running (GlobalFix::room_m). Which nodes are
+/// hypotheses is the start prior (prior_hypotheses()). Pure and synchronous: the caller matches,
+/// moves the robot and decides when to give up.
 
 #include <array>
 #include <cstddef>
@@ -94,6 +97,12 @@ struct GlobalFix {
   double min_score = 0.0;                  ///< the thresholds it was held to (for the message)
   double margin_needed = 0.0;              ///< see min_score
   std::size_t hypotheses = 0;              ///< hypotheses the prior allowed
+  /// How much further the robot can creep straight on and stay on the taught route by every
+  /// hypothesis still in the running (within half of margin_needed of the best): the distance from the start
+  /// node each puts the robot at to where its route turns, leaves the straight line by more than
+  /// kStraightLateralM, or ends, less the distance crept. At most kMaxRoomM.
+  double room_m = 0.0;
+  std::size_t room_node = 0;               ///< the node, by the hypothesis that bounds room_m, where the route turns
   /// The best hypotheses, best first, each more than exclusion_nodes from those before it
   /// (`top_count` of them): what an operator chooses from after a refusal.
   std::array<Hypothesis, kTop> top{};
@@ -111,6 +120,15 @@ struct GlobalFix {
 /// nodes_for() and add() allocate nothing.
 class GlobalLocaliser {
  public:
+  /// A route that leaves the creep's straight line by more than this has turned (GlobalFix::room_m).
+  static constexpr double kStraightLateralM = 0.15;
+  /// room_m is not measured beyond this.
+  static constexpr double kMaxRoomM = 100.0;
+  /// A hypothesis whose route turned more than this differently from the odometry over the
+  /// creep (an in-place turn of the teach where the robot crept straight) is out of the running:
+  /// neither best, rival, listed, nor bounding room_m. Below the teach's Delta_alpha (15 deg).
+  static constexpr double kTurnMismatchDeg = 10.0;
+
   /// A localiser over `hypotheses` (node ids of `nodes`, the map's nodes in route order; at least
   /// one): a start prior's, or a window around the last goal to relocalise. Both are copied.
   static Result<GlobalLocaliser> make(std::vector<std::uint32_t> hypotheses, std::span<const MapNode> nodes,
@@ -146,11 +164,14 @@ class GlobalLocaliser {
 
   std::vector<std::uint32_t> hypotheses_;
   std::vector<Pose2> poses_;           // every map node's teach odometry pose
+  std::vector<double> straight_m_;     // per map node: straight route ahead of it (room_m)
+  std::vector<std::uint32_t> bend_;    // per map node: the node where that straight route ends
   std::size_t route_nodes_ = 0;
   GlobalLocaliserConfig config_;
   std::vector<double> sum_;            // per hypothesis: the sum of its frames' scores
   std::vector<std::uint32_t> wanted_;  // nodes_for()'s nodes
   std::vector<std::int32_t> slot_;     // per hypothesis: its node's index in wanted_, -1 past an open route's end
+  std::vector<char> ok_;               // per hypothesis: its route turned as the odometry did (add())
   std::vector<char> seen_;             // per map node: in wanted_ (scratch)
   std::size_t wanted_shift_ = 0;
   bool prepared_ = false;

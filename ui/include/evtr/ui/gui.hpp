@@ -28,11 +28,12 @@ namespace evtr::ui {
 ///   until state STATE [S]    wait until the mission is in STATE (idle, teaching, repeating, ...), at most S seconds (10)
 ///   until nodes N [S]        wait until the snapshot counts N nodes
 ///   until teleop [S]         wait until a teleop command is in force
+///   until refused [S]        wait until the start's localisation has refused (waiting for the operator)
 ///   screenshot FILE          save a PNG of the window now
 /// A wait that runs out fails the script, and the GUI exits with the step's line in the error.
 struct ScriptStep {
   /// What the step does.
-  enum class Kind { click, press, release, type, wait, frames, until_state, until_nodes, until_teleop, screenshot };
+  enum class Kind { click, press, release, type, wait, frames, until_state, until_nodes, until_teleop, until_refused, screenshot };
   Kind kind = Kind::frames;  ///< the step
   std::string arg;           ///< label, key, state name or file
   double value = 0.0;        ///< seconds, frames or nodes

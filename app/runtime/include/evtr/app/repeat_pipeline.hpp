@@ -6,6 +6,7 @@
 /// commands, and returns velocity commands. It never sleeps, reads a clock or touches a file;
 /// ground-truth checks (collision, off_route, XTE) are the driver's observer, outside it.
 
+#include <algorithm>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -114,7 +115,12 @@ class RepeatPipeline {
   const GlobalFix& global_fix() const noexcept { return global_.last(); }
   /// How far the robot has crept since localising began, and the most it may creep.
   double crept_m(const Pose2& T_odom_base) const noexcept { return (T_odom_base.t() - localise_from_.t()).norm(); }
-  double max_creep_m() const noexcept { return creeps_ ? localise_.max_creep_m : 0.0; }
+  double max_creep_m() const noexcept {
+    if (!creeps_) return 0.0;
+    const GlobalFix& f = global_.last();
+    return f.frames > 0 ? std::min(localise_.max_creep_m, std::max(f.crept_m + f.room_m, global_.config().min_creep_m))
+                        : localise_.max_creep_m;
+  }
   /// The node the last (re)localisation started at.
   std::optional<std::size_t> start_node() const noexcept { return start_node_; }
   /// Laps completed: times the robot reached the node before the one it started from (on an
