@@ -126,12 +126,14 @@ GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::spa
       seen_(nodes.size(), 0) {
   poses_.reserve(nodes.size());
   for (const MapNode& m : nodes) poses_.push_back(m.T_odom_base);
-  // The straight route ahead of each node: along its heading, up to the first turning node, the
-  // first node more than kStraightLateralM off that line, or the end of an open route.
+  // The straight route ahead of each hypothesis's node: along its heading, up to the first
+  // turning node, the first node more than kStraightLateralM off that line, or the end of an
+  // open route.
   const std::size_t n = nodes.size();
-  straight_m_.assign(n, 0.0);
-  bend_.assign(n, 0);
-  for (std::size_t k = 0; k < n; ++k) {
+  straight_m_.assign(hypotheses_.size(), 0.0);
+  bend_.assign(hypotheses_.size(), 0);
+  for (std::size_t i = 0; i < hypotheses_.size(); ++i) {
+    const std::size_t k = hypotheses_[i];
     const Pose2& a = poses_[k];
     const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
     double ahead = 0.0;
@@ -145,8 +147,8 @@ GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::spa
       ahead = along, at = j;
       if (nodes[j].kind == NodeKind::turning || ahead >= kMaxRoomM) break;
     }
-    straight_m_[k] = std::min(ahead, kMaxRoomM);
-    bend_[k] = static_cast<std::uint32_t>(at);
+    straight_m_[i] = std::min(ahead, kMaxRoomM);
+    bend_[i] = static_cast<std::uint32_t>(at);
   }
   wanted_.reserve(hypotheses_.size());
   last_.min_score = config_.min_score;
@@ -274,8 +276,8 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   const double plausible = sum_[best] - 0.5 * config_.margin * frames;
   for (std::size_t i = 0; i < h; ++i) {
     if (!ok_[i] || sum_[i] < plausible) continue;
-    const double room = straight_m_[hypotheses_[i]] - crept;
-    if (room < f.room_m) f.room_m = room, f.room_node = bend_[hypotheses_[i]];
+    const double room = straight_m_[i] - crept;
+    if (room < f.room_m) f.room_m = room, f.room_node = bend_[i];
   }
   // The best few, each more than exclusion_nodes along the route from those before it.
   const auto ex = static_cast<std::size_t>(config_.exclusion_nodes);

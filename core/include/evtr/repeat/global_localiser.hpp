@@ -164,8 +164,8 @@ class GlobalLocaliser {
 
   std::vector<std::uint32_t> hypotheses_;
   std::vector<Pose2> poses_;           // every map node's teach odometry pose
-  std::vector<double> straight_m_;     // per map node: straight route ahead of it (room_m)
-  std::vector<std::uint32_t> bend_;    // per map node: the node where that straight route ends
+  std::vector<double> straight_m_;     // per hypothesis: straight route ahead of its node (room_m)
+  std::vector<std::uint32_t> bend_;    // per hypothesis: the node where that straight route ends
   std::size_t route_nodes_ = 0;
   GlobalLocaliserConfig config_;
   std::vector<double> sum_;            // per hypothesis: the sum of its frames' scores
