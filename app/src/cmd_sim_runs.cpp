@@ -11,6 +11,7 @@
 #include "sim_common.hpp"
 #include "evtr/app/run_plots.hpp"
 #include "evtr/app/sim_runs.hpp"
+#include "evtr/app/variants.hpp"
 
 namespace evtr::cli {
 
@@ -61,12 +62,13 @@ int run_teach(const TeachCli& o, const GlobalOptions& global) {
 }
 
 struct RepeatCli {
-  std::string map, method = "event", out, start;
+  std::string map, method = "event", variant, out, start;
   std::uint64_t seed = 2;
   double speed = 0.0;
   double fixed_latency_us = 0.0;
   double max_seconds = 0.0;
   double odom_scale = 0.0;
+  double gray_rate_hz = app::SimRepeatOptions{}.gray_rate_hz;
   double off_route_m = app::SimRepeatOptions{}.off_route_m;
   long long laps = 1;
   bool no_global = false;
@@ -84,6 +86,8 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   if (o.fixed_latency_us < 0) return report({ErrorCode::invalid_argument, "--fixed-latency-us: must be >= 0"});
   app::SimRepeatOptions opt;
   opt.method = *method;
+  opt.variant = o.variant;
+  if (auto ok = app::variant_config(*config, opt.method, opt.variant); !ok) return report({ErrorCode::invalid_argument, "--variant: " + ok.error().message});
   opt.seed = o.seed;
   opt.speed_mps = o.speed;
   opt.max_duration_s = o.max_seconds;
@@ -92,6 +96,7 @@ int run_repeat(const RepeatCli& o, const GlobalOptions& global) {
   if (o.fixed_latency_us > 0) opt.latency = {false, o.fixed_latency_us};
   if (o.odom_scale > 0) opt.odom_scale = o.odom_scale;
   opt.off_route_m = o.off_route_m;
+  opt.gray_rate_hz = o.gray_rate_hz;
   if (o.laps < 1 || o.laps > 1'000'000) return report({ErrorCode::invalid_argument, fmt::format("--laps {}: must be 1 to 1000000", o.laps)});
   opt.laps = static_cast<std::uint32_t>(o.laps);
   if (!o.start.empty()) {
@@ -137,6 +142,7 @@ void register_sim_runs(CLI::App& sim, Registry& registry) {
   auto* repeat = sim.add_subcommand("repeat", "Repeat a simulated teach with one method and evaluate it (result.json, CSVs, plots)");
   repeat->add_option("--map", ro->map, "Map directory from `evtr sim teach`")->required();
   repeat->add_option("--method", ro->method, "event, event-time, odom, dallosto or nourizadeh")->capture_default_str();
+  repeat->add_option("--variant", ro->variant, "A named variant of the method: paper (event, event-time), published (dallosto, nourizadeh); docs/results.md");
   repeat->add_option("--out", ro->out, "Run directory to create")->required();
   repeat->add_option("--seed", ro->seed, "Simulator seed of the repeat (other odometry errors than the teach's)")->capture_default_str();
   repeat->add_option("--speed", ro->speed, "Repeat speed, m/s (default: the teach's)")->check(CLI::Range(0.05, 2.5));
@@ -149,6 +155,9 @@ void register_sim_runs(CLI::App& sim, Registry& registry) {
                      "Fail (off_route) once the robot is this far from the taught path, metres (0: never)")
       ->capture_default_str();
   repeat->add_option("--laps", ro->laps, "Times round a route that closes on itself (docs/repeat.md)")
+      ->capture_default_str();
+  repeat->add_option("--gray-rate-hz", ro->gray_rate_hz,
+                     "Frame rate of the simulated conventional camera (NCC baselines; their gains are per image)")
       ->capture_default_str();
   repeat->add_flag("--no-global", ro->no_global, "Start at node 0 without global localisation");
   add_start_flags(*repeat, ro->start_prior, ro->start_node);

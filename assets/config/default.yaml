@@ -45,6 +45,7 @@ repeat:
   lost_distance_m: 1  # ... once it has travelled this far, m
   min_correction_speed_mps: 0.1  # below this speed corrections integrate proportionally less time, m/s (our addition)
   turn_correction: false  # at turning goals correct the goal heading from the goal node's offset (our addition)
+  driven_past: true  # a goal the base drove past counts as reached, whatever the heading (our addition)
 # localiser of the NCC baselines (Dall'Osto et al.)
 baseline:
   search_half_width: 3  # sr: nodes searched either side of the goal (their launch files: 3)
@@ -77,6 +78,7 @@ control:
     w_max_radps: 2.5  # |w| limit, rad/s
     a_max_mps2: 1  # |dv/dt| limit, m/s^2
     alpha_max_radps2: 3  # |dw/dt| limit, rad/s^2
+  brake_for_stops: true  # cap the speed to what stops the base at the next turning goal or the end (our addition)
   # polar drive-to-pose controller (Dall'Osto et al.)
   polar:
     k_rho: 0.5  # v = k_rho * distance
@@ -85,6 +87,7 @@ control:
     turn_radius_m: 0.1  # closer than this: turn on the spot, m
     k_turn: 7  # w = k_turn * heading error when turning on the spot
     min_w_radps: 0.15  # slowest turn on the spot, rad/s
+    max_w_radps: 0.93  # fastest turn (their max_w; the base's limits.w_max_radps applies too), rad/s
   # sliding mode controller (Nourizadeh et al.; Jackal values)
   smc:
     c1: 0.26038  # identified dynamics: dv/dt = (c3 w^2 - c4 v + v_r) / c1

@@ -64,6 +64,7 @@ TEST(Polar, StraightAheadGoalDrivesStraight) {
 TEST(Polar, HandComputedLaw) {
   PolarConfig cfg;
   cfg.speed_mps = 10.0;  // no speed cap: the raw law
+  cfg.max_w_radps = 10.0;  // nor a turn-rate cap
   const PolarController c(cfg, VelocityLimits{10.0, 10.0, 1.0, 1.0});
   // Goal at (1, 1) heading 0 from the origin heading 0: rho = sqrt 2, alpha = pi/4,
   // beta = -0 - pi/4 + 0 = -pi/4; v = 0.5 sqrt 2, w = 5 pi/4 + 3 pi/4 = 2 pi.
@@ -80,23 +81,39 @@ TEST(Polar, GoalToTheLeftTurnsLeft) {
 
 TEST(Polar, TurnsOnTheSpotNearTheGoal) {
   const PolarController c({}, {});
-  const auto cmd = c.law({}, {0.05, 0.0, 0.2}, true);
+  const auto cmd = c.law({}, {0.05, 0.0, 0.1}, true);
   EXPECT_EQ(cmd.v_mps, 0.0);
-  EXPECT_NEAR(cmd.w_radps, 7.0 * 0.2, 1e-12);
+  EXPECT_NEAR(cmd.w_radps, 7.0 * 0.1, 1e-12);
   const auto small = c.law({}, {0.0, 0.0, -0.01}, true);  // 0.07 rad/s raised to min_w
   EXPECT_NEAR(small.w_radps, -0.15, 1e-12);
+  const auto big = c.law({}, {0.0, 0.0, -0.5}, true);  // 3.5 rad/s capped to their max_w
+  EXPECT_NEAR(big.w_radps, -0.93, 1e-12);
+}
+
+// Their max_w (0.93 rad/s) bounds the turn rate below the base's limit (the Scout's 2.5). With
+// the base's limit instead, the constant-speed mode turned at 2.5 rad/s near each goal after an
+// in-place turn, overshot by a radian under the angular acceleration limit and circled there
+// (Dall'Osto on indoor-1: every repeat collided at the first corner; docs/results.md).
+TEST(Polar, TheTurnRateIsBoundByTheirMaxWAndTheBaseLimit) {
+  PolarConfig cfg;
+  const auto theirs = PolarController(cfg, {}).law({}, {0.2, 0.15, 0.0}, false);
+  EXPECT_NEAR(std::abs(theirs.w_radps), 0.93, 1e-12);
+  cfg.max_w_radps = 10.0;
+  const auto base = PolarController(cfg, {}).law({}, {0.2, 0.15, 0.0}, false);
+  EXPECT_NEAR(std::abs(base.w_radps), VelocityLimits{}.w_max_radps, 1e-12);
+  EXPECT_NEAR(theirs.w_radps / theirs.v_mps, base.w_radps / base.v_mps, 1e-9);  // the same arc, slower
 }
 
 TEST(Polar, NonStopGoalsKeepTheRatioAtTheRepeatSpeed) {
   const PolarController c({}, {});
-  const auto stop = c.law({}, {1.0, 0.2, 0.0}, true);
-  const auto go = c.law({}, {1.0, 0.2, 0.0}, false);
+  const auto stop = c.law({}, {1.0, 0.1, 0.0}, true);
+  const auto go = c.law({}, {1.0, 0.1, 0.0}, false);
   EXPECT_NEAR(go.v_mps, 0.5, 1e-12);
   EXPECT_NEAR(go.w_radps / go.v_mps, stop.w_radps / stop.v_mps, 1e-9);
   // A sharper turn would need w > w_max at the repeat speed: w = w_max, v slower, same ratio.
   const auto sharp_stop = c.law({}, {1.0, 0.5, 0.0}, true);
   const auto sharp = c.law({}, {1.0, 0.5, 0.0}, false);
-  EXPECT_NEAR(sharp.w_radps, 2.5, 1e-12);
+  EXPECT_NEAR(sharp.w_radps, 0.93, 1e-12);  // their max_w
   EXPECT_LT(sharp.v_mps, 0.5);
   EXPECT_NEAR(sharp.w_radps / sharp.v_mps, sharp_stop.w_radps / sharp_stop.v_mps, 1e-9);
 }

@@ -364,6 +364,20 @@ TEST(Localiser, GoalChainAdvancesWithinTheLookahead) {
   EXPECT_EQ(window_of(l), (std::vector<std::uint32_t>{3, 4, 5, 6, 7, 8, 9, 10, 11}));
 }
 
+// Our addition: a goal the base drove past counts as reached whatever the heading. Off (the
+// paper's goal chain, `repeat.driven_past: false`), only the lookahead and the heading count.
+TEST(Localiser, ADrivenPastGoalIsReachedOnlyWithTheRule) {
+  for (bool rule : {true, false}) {
+    LocaliserConfig c = test_config();
+    c.driven_past = rule;
+    Localiser l = make(straight(20), c);
+    start_at(l, 5, {1.0, 0.0, 0.0});
+    ASSERT_EQ(l.goal().index, 6u);  // at x = 1.2
+    l.advance({1.25, 0.01, 8.0 * kDeg});  // 0.05 m beyond it, heading 8 deg off: not within the tolerance
+    EXPECT_EQ(l.goal().index, rule ? 7u : 6u) << "driven_past " << rule;
+  }
+}
+
 TEST(Localiser, TurningGoalsAreReachedAtThePose) {
   Localiser l = make(straight(20, {6, 7}));
   start_at(l, 5, {1.0, 0.0, 0.0});

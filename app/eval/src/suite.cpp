@@ -51,6 +51,11 @@ double cost_per_m(RepeatMethod m) {
 constexpr double kTeachCostPerM = 1.4;
 
 std::string display_name(const std::string& method) {
+  if (const auto colon = method.find(':'); colon != std::string::npos) {
+    const std::string variant = method.substr(colon + 1);
+    return fmt::format("{} ({})", display_name(method.substr(0, colon)),
+                       variant == "paper" ? "as in the paper" : variant == "published" ? "as published" : variant);
+  }
   if (method == "event") return "Event VT&R (count windows)";
   if (method == "event-time") return "Event VT&R (time windows)";
   if (method == "odom") return "Odometry only";
@@ -93,6 +98,8 @@ Result<SuiteRun> parse_result(const std::string& text, const std::string& name) 
     for (const auto& [k, v] : j.items()) r.fields.emplace_back(k, json_text(v));
     r.world = j.at("world").get<std::string>();
     r.method = j.at("method").get<std::string>();
+    if (j.contains("variant") && j["variant"].is_string() && !j["variant"].get<std::string>().empty())
+      r.method += ":" + j["variant"].get<std::string>();
     r.seed = j.value("seed", std::uint64_t{0});
     r.speed_mps = j.value("speed_mps", 0.0);
     r.teach_speed_mps = j.value("teach_speed_mps", 0.0);
@@ -179,6 +186,7 @@ struct MapTask {
 
 struct RepeatTask {
   std::size_t map = 0;
+  MethodSpec spec;                      // the column: method and variant
   RepeatMethod method = RepeatMethod::event;
   std::uint64_t seed = 2;
   double speed_mps = 0.0;  // 0: the teach's
@@ -189,9 +197,16 @@ struct RepeatTask {
   std::shared_ptr<SimRepeatResult> plot;
 };
 
-std::string repeat_name(const SuiteSpec& spec, const std::string& world, RepeatMethod m, double speed, std::uint64_t seed) {
-  if (spec.kind == SuiteKind::velocity) return fmt::format("{} {} {} m/s s{}", world, method_name(m), speed_text(speed), seed);
-  return fmt::format("{} {} s{}", world, method_name(m), seed);
+std::string repeat_name(const SuiteSpec& spec, const std::string& world, const MethodSpec& m, double speed, std::uint64_t seed) {
+  if (spec.kind == SuiteKind::velocity) return fmt::format("{} {} {} m/s s{}", world, m.label(), speed_text(speed), seed);
+  return fmt::format("{} {} s{}", world, m.label(), seed);
+}
+
+// The run directory's leaf for a method: its label with '-' for ':' ("dallosto-published").
+std::string dir_label(const MethodSpec& m) {
+  std::string s = m.label();
+  std::replace(s.begin(), s.end(), ':', '-');
+  return s;
 }
 
 std::string run_line(const SuiteRun& r, const std::string& name) {
@@ -224,7 +239,7 @@ Result<SuiteSpec> table_suite(const std::string& name) {
   SuiteSpec s;
   s.kind = SuiteKind::table;
   s.name = name;
-  s.methods = all_methods();
+  for (RepeatMethod m : all_methods()) s.methods.push_back({m, ""});
   if (name == "paper") {
     s.worlds = {"indoor-1", "indoor-2", "indoor-3", "outdoor-1", "outdoor-2", "outdoor-3"};
     s.seeds = 3;
@@ -241,7 +256,7 @@ SuiteSpec velocity_ablation() {
   SuiteSpec s;
   s.kind = SuiteKind::velocity;
   s.name = "velocity";
-  s.methods = {RepeatMethod::event, RepeatMethod::event_time};
+  s.methods = {{RepeatMethod::event, ""}, {RepeatMethod::event_time, ""}};
   s.seeds = 1;
   s.speeds = {{"indoor-1", 0.33, {0.33, 0.66, 1.00}}, {"outdoor-1", 1.37, {1.00, 1.50, 1.68}}};
   return s;
@@ -329,8 +344,9 @@ std::string table_markdown(const SuiteReport& rep) {
   md += fmt::format("Each cell lists the cross-track error (XTE) mean ± std in cm of every repeat "
                     "({}), then the success count. ✗ marks a failed repeat with the "
                     "fraction of the route it completed. Odometry only shows the fraction completed of every repeat.\n\n",
-                    rep.seeds == 1 ? std::string("one per trajectory, seed 2")
-                                   : fmt::format("{} per trajectory, seeds 2 to {}", rep.seeds, rep.seeds + 1));
+                    rep.seeds == 1 ? fmt::format("one per trajectory, seed {}", rep.first_seed)
+                                   : fmt::format("{} per trajectory, seeds {} to {}", rep.seeds, rep.first_seed,
+                                                 rep.first_seed + static_cast<std::uint64_t>(rep.seeds) - 1));
   md += "| Trajectory |";
   for (const auto& m : rep.methods) md += " " + display_name(m) + " |";
   md += "\n|---|";
@@ -597,12 +613,14 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
     else written.push_back("plots/" + file);
   };
   // A method keeps its colour across plots (the palette after black, which is the teach's).
-  auto method_style = [](RepeatMethod m) {
+  // A named variant has its method's colour, dotted.
+  auto method_style = [](const MethodSpec& ms) {
+    const RepeatMethod m = ms.method;
     PlotStyle st;
     const auto all = all_methods();
     const auto at = static_cast<std::size_t>(std::find(all.begin(), all.end(), m) - all.begin());
     st.colour = palette_colour(at + 1);
-    st.dash = m == RepeatMethod::event ? Dash::solid : m == RepeatMethod::event_time ? Dash::dash_dot
+    st.dash = !ms.variant.empty() ? Dash::dotted : m == RepeatMethod::event ? Dash::solid : m == RepeatMethod::event_time ? Dash::dash_dot
               : m == RepeatMethod::odom ? Dash::dotted : Dash::dashed;
     return st;
   };
@@ -612,11 +630,11 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
       const MapTask& m = maps[mi];
       if (m.truth.empty()) continue;
       for (int k = 0; k < spec.seeds; ++k) {
-        const std::uint64_t seed = static_cast<std::uint64_t>(k) + 2;
+        const std::uint64_t seed = spec.first_seed + static_cast<std::uint64_t>(k);
         std::vector<PlotLine> lr;
         for (std::size_t ri : m.repeats)
           if (runs[ri].seed == seed && runs[ri].plot)
-            lr.push_back({short_label(*runs[ri].plot, method_name(runs[ri].method)), runs[ri].plot.get(), method_style(runs[ri].method)});
+            lr.push_back({short_label(*runs[ri].plot, runs[ri].spec.label()), runs[ri].plot.get(), method_style(runs[ri].spec)});
         if (lr.empty()) continue;
         const std::string stem = fmt::format("{}-s{}", m.world, seed);
         draw(stem + "-trajectory.png", [&](const fs::path& p) {
@@ -638,10 +656,11 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
   bars.y_label = "success [%]";
   bars.y_max = 100.0;
   bars.value_suffix = "%";
-  for (RepeatMethod method : spec.methods)
-    bars.series.push_back({method == RepeatMethod::event ? "count windows (event)"
-                           : method == RepeatMethod::event_time ? "time windows (event-time)"
-                                                                : std::string(method_name(method)),
+  for (const MethodSpec& ms : spec.methods)
+    bars.series.push_back({!ms.variant.empty() ? ms.label()
+                           : ms.method == RepeatMethod::event ? "count windows (event)"
+                           : ms.method == RepeatMethod::event_time ? "time windows (event-time)"
+                                                                   : std::string(method_name(ms.method)),
                            {}, std::nullopt});
   for (std::size_t mi = 0; mi < maps.size(); ++mi) {
     const SpeedCase* sc = nullptr;
@@ -657,7 +676,7 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
       for (std::size_t si = 0; si < spec.methods.size(); ++si) {
         int n = 0, ok = 0;
         for (std::size_t ri : maps[mi].repeats)
-          if (runs[ri].method == spec.methods[si] && same_speed(runs[ri].speed_mps, v) && runs[ri].run)
+          if (runs[ri].spec == spec.methods[si] && same_speed(runs[ri].speed_mps, v) && runs[ri].run)
             ++n, ok += runs[ri].run->success ? 1 : 0;
         bars.series[si].values.push_back(n > 0 ? 100.0 * ok / n : std::numeric_limits<double>::quiet_NaN());
       }
@@ -674,7 +693,7 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
           runs[ri].plot)
         speeds.push_back(runs[ri].plot->speed_mps);
     for (std::size_t ri : m.repeats) {
-      if (runs[ri].seed != 2 || !runs[ri].plot) continue;
+      if (runs[ri].seed != spec.first_seed || !runs[ri].plot) continue;
       const auto at = static_cast<std::size_t>(
           std::find_if(speeds.begin(), speeds.end(), [&](double v) { return same_speed(v, runs[ri].plot->speed_mps); }) - speeds.begin());
       PlotStyle st;
@@ -686,7 +705,7 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
     }
     if (lr.empty()) continue;
     draw(m.key + "-trajectory.png", [&](const fs::path& p) {
-      return trajectory_plot(p, fmt::format("{} taught at {} m/s, repeat seed 2: every repeat speed", m.world, speed_text(m.teach_speed_mps)),
+      return trajectory_plot(p, fmt::format("{} taught at {} m/s, repeat seed {}: every repeat speed", m.world, speed_text(m.teach_speed_mps), spec.first_seed),
                              m.truth, lr);
     });
     draw(m.key + "-xte.png", [&](const fs::path& p) {
@@ -698,11 +717,18 @@ std::vector<std::string> write_suite_plots(const SuiteSpec& spec, const std::vec
 
 }  // namespace
 
-Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progress) {
-  const auto t0 = Clock::now();
+namespace {
+
+// The output directory and its config.yaml: created, or checked against the effective config
+// (reused runs must have run with it).
+Result<void> prepare_out(const SuiteSpec& spec) {
   if (spec.jobs < 1) return fail(ErrorCode::invalid_argument, "--jobs: must be >= 1");
   if (spec.seeds < 1) return fail(ErrorCode::invalid_argument, "--seeds: must be >= 1");
+  if (spec.first_seed < 2)
+    return fail(ErrorCode::invalid_argument, "--first-seed: must be >= 2 (seed 1 teaches: its repeat would have the teach's odometry errors)");
   if (spec.methods.empty()) return fail(ErrorCode::invalid_argument, "--methods: no method");
+  for (const MethodSpec& m : spec.methods)
+    if (auto ok = variant_config(spec.config, m.method, m.variant); !ok) return fail(ErrorCode::invalid_argument, "--methods: " + ok.error().message);
   std::error_code ec;
   if (spec.force)
     for (const char* sub : {"maps", "runs", "plots", "results.md", "results.csv", "config.yaml"}) {
@@ -718,22 +744,21 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
     if (*old != config_text)
       return fail(ErrorCode::state, (spec.out / "config.yaml").string() +
                                         ": the earlier runs used another config; use the same --config, or --force to redo everything");
-  } else if (auto ok = detail::write_text_atomic(spec.out / "config.yaml", config_text); !ok) {
-    return std::unexpected(ok.error());
+    return {};
   }
+  return detail::write_text_atomic(spec.out / "config.yaml", config_text);
+}
 
-  SuiteOutcome outcome;
-  SuiteReport& rep = outcome.report;
+// The suite's tasks: one map per world (and teach speed), its repeats by method, speed and seed.
+// Worlds that do not load are marked failed, with their error in rep.errors.
+void plan_suite(const SuiteSpec& spec, SuiteReport& rep, std::vector<MapTask>& maps, std::vector<RepeatTask>& runs) {
   rep.kind = spec.kind;
   rep.name = spec.name;
   rep.seeds = spec.seeds;
+  rep.first_seed = spec.first_seed;
   rep.speeds = spec.speeds;
   rep.command_line = spec.command_line;
-  for (RepeatMethod m : spec.methods) rep.methods.emplace_back(method_name(m));
-
-  // Plan: one map per world (and teach speed), its repeats by method, speed and seed.
-  std::vector<MapTask> maps;
-  std::vector<RepeatTask> runs;
+  for (const MethodSpec& m : spec.methods) rep.methods.push_back(m.label());
   struct Case {
     std::string world;
     double teach_speed;
@@ -767,51 +792,58 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
     }
     if (find_world(rep, c.world) == nullptr) rep.worlds.push_back(sw);
     const std::size_t mi = maps.size();
-    for (RepeatMethod method : spec.methods)
+    for (const MethodSpec& method : spec.methods)
       for (double v : c.speeds)
         for (int k = 0; k < spec.seeds; ++k) {
           RepeatTask t;
           t.map = mi;
-          t.method = method;
-          t.seed = static_cast<std::uint64_t>(k) + 2;
+          t.spec = method;
+          t.method = method.method;
+          t.seed = spec.first_seed + static_cast<std::uint64_t>(k);
           t.speed_mps = v;
-          const std::string leaf = spec.kind == SuiteKind::table ? fmt::format("{}-s{}", method_name(method), t.seed)
-                                                                 : fmt::format("{}-v{}-s{}", method_name(method), speed_text(v), t.seed);
+          const std::string leaf = spec.kind == SuiteKind::table ? fmt::format("{}-s{}", dir_label(method), t.seed)
+                                                                 : fmt::format("{}-v{}-s{}", dir_label(method), speed_text(v), t.seed);
           t.rel_dir = fs::path("runs") / m.key / leaf;
           t.name = repeat_name(spec, c.world, method, v, t.seed);
-          t.weight = m.length_m * cost_per_m(method);
+          t.weight = m.length_m * cost_per_m(method.method);
           m.repeats.push_back(runs.size());
           runs.push_back(std::move(t));
         }
     m.weight = m.length_m * kTeachCostPerM;
     maps.push_back(std::move(m));
   }
+}
 
-  // Resume: maps that load and runs whose result.json parses are reused.
-  Scheduler sched;
-  sched.total = maps.size() + runs.size();
-  for (std::size_t mi = 0; mi < maps.size(); ++mi) {
-    MapTask& m = maps[mi];
+// The finished run of a task, when its result.json is there and parses.
+std::optional<SuiteRun> finished_run(const SuiteSpec& spec, const RepeatTask& t) {
+  auto text = read_text(spec.out / t.rel_dir / "result.json");
+  if (!text) return std::nullopt;
+  auto r = parse_result(*text, (t.rel_dir / "result.json").string());
+  if (!r) return std::nullopt;
+  r->dir = t.rel_dir;
+  r->method = t.spec.label();  // the column it was run for (older runs have no variant key)
+  r->reused = true;
+  return std::move(*r);
+}
+
+// Resume: maps that load and runs whose result.json parses are reused. Counts what it reused in
+// `outcome`; returns the tasks finished.
+std::size_t resume_suite(const SuiteSpec& spec, std::vector<MapTask>& maps, std::vector<RepeatTask>& runs, SuiteOutcome& outcome) {
+  std::size_t finished = 0;
+  std::error_code ec;
+  for (MapTask& m : maps) {
     if (m.failed) continue;
     const fs::path dir = spec.out / "maps" / m.key;
     bool all_reused = true;
     for (std::size_t ri : m.repeats) {
       RepeatTask& t = runs[ri];
-      auto text = read_text(spec.out / t.rel_dir / "result.json");
-      if (!text) {
+      t.run = finished_run(spec, t);
+      if (!t.run) {
         all_reused = false;
         continue;
       }
-      auto r = parse_result(*text, (t.rel_dir / "result.json").string());
-      if (!r) {
-        all_reused = false;
-        continue;
-      }
-      r->dir = t.rel_dir;
-      r->reused = true;
-      t.run = std::move(*r);
       ++outcome.runs_reused;
-      ++sched.finished;
+      ++finished;
     }
     // A map whose runs are all reused is only read for its ground truth.
     if (all_reused && fs::exists(dir / "map.yaml", ec)) {
@@ -827,24 +859,109 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
     }
     if (m.reused) {
       ++outcome.teaches_reused;
-      ++sched.finished;
-      for (std::size_t ri : m.repeats)
-        if (!runs[ri].run) sched.ready_runs.push_back(ri);
-    } else {
-      sched.ready_maps.push_back(mi);
+      ++finished;
     }
-    for (std::size_t ri : m.repeats)
-      if (!runs[ri].run) sched.total_weight += runs[ri].weight;
-    if (!m.reused) sched.total_weight += m.weight;
   }
-  for (const auto& m : maps)
-    if (m.failed) {
-      sched.finished += 1 + m.repeats.size();
-      for (std::size_t ri : m.repeats) rep.errors.push_back({runs[ri].name, "not run: its world did not load"});
+  return finished;
+}
+
+}  // namespace
+
+Result<SuiteTaskList> list_suite_tasks(const SuiteSpec& spec) {
+  if (auto ok = prepare_out(spec); !ok) return std::unexpected(ok.error());
+  SuiteReport rep;
+  std::vector<MapTask> maps;
+  std::vector<RepeatTask> runs;
+  plan_suite(spec, rep, maps, runs);
+  if (!rep.errors.empty()) return fail(ErrorCode::invalid_argument, rep.errors.front().task + ": " + rep.errors.front().message);
+  SuiteOutcome outcome;
+  SuiteTaskList list;
+  list.done = resume_suite(spec, maps, runs, outcome);
+  for (const MapTask& m : maps) {
+    if (!m.reused) list.ready.push_back("teach " + m.key);
+    for (std::size_t ri : m.repeats) {
+      if (runs[ri].run) continue;
+      if (m.reused) list.ready.push_back(runs[ri].name);
+      else ++list.waiting;
     }
-  sched.unfinished = sched.total - sched.finished;
+  }
+  return list;
+}
+
+Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progress) {
+  const auto t0 = Clock::now();
+  if (!spec.task.empty() && spec.force) return fail(ErrorCode::invalid_argument, "--task with --force: one task does not redo the whole suite");
+  if (auto ok = prepare_out(spec); !ok) return std::unexpected(ok.error());
+
+  SuiteOutcome outcome;
+  SuiteReport& rep = outcome.report;
+  std::vector<MapTask> maps;
+  std::vector<RepeatTask> runs;
+  plan_suite(spec, rep, maps, runs);
+
+  Scheduler sched;
+  sched.total = maps.size() + runs.size();
+  if (!spec.task.empty()) {
+    // One task of many processes sharing the directory: only its own map is read, nothing else
+    // is written (the report is the job of a last `sim table` without --task).
+    const auto map_it = std::find_if(maps.begin(), maps.end(), [&](const MapTask& m) { return "teach " + m.key == spec.task; });
+    const auto run_it = std::find_if(runs.begin(), runs.end(), [&](const RepeatTask& t) { return t.name == spec.task; });
+    if (map_it == maps.end() && run_it == runs.end())
+      return fail(ErrorCode::invalid_argument,
+                  fmt::format("--task '{}': no such task in this suite (`--list-tasks` prints them; e.g. 'teach {}', '{}')", spec.task,
+                              maps.empty() ? std::string("WORLD") : maps.front().key, runs.empty() ? std::string("WORLD METHOD s2") : runs.front().name));
+    if (map_it != maps.end()) {
+      if (map_it->failed) return fail(ErrorCode::invalid_argument, rep.errors.front().task + ": " + rep.errors.front().message);
+      if (load_sim_map(spec.out / "maps" / map_it->key)) {
+        ++outcome.teaches_reused;
+        return outcome;
+      }
+      sched.ready_maps.push_back(static_cast<std::size_t>(map_it - maps.begin()));
+    } else {
+      RepeatTask& t = *run_it;
+      MapTask& m = maps[t.map];
+      if (m.failed) return fail(ErrorCode::invalid_argument, rep.errors.front().task + ": " + rep.errors.front().message);
+      t.run = finished_run(spec, t);
+      if (t.run) {
+        ++outcome.runs_reused;
+        return outcome;
+      }
+      std::error_code ec;
+      if (!fs::exists(spec.out / "maps" / m.key / "map.yaml", ec) || !load_sim_map(spec.out / "maps" / m.key))
+        return fail(ErrorCode::state, fmt::format("--task '{}': its map {} is not taught yet; run the task 'teach {}' first",
+                                                  spec.task, (spec.out / "maps" / m.key).string(), m.key));
+      m.reused = true;
+      sched.ready_runs.push_back(static_cast<std::size_t>(run_it - runs.begin()));
+    }
+    sched.total = 1;
+    sched.unfinished = 1;
+    for (std::size_t mi : sched.ready_maps) sched.total_weight += maps[mi].weight;
+    for (std::size_t ri : sched.ready_runs) sched.total_weight += runs[ri].weight;
+  } else {
+    sched.finished = resume_suite(spec, maps, runs, outcome);
+    for (std::size_t mi = 0; mi < maps.size(); ++mi) {
+      MapTask& m = maps[mi];
+      if (m.failed) continue;
+      if (m.reused) {
+        for (std::size_t ri : m.repeats)
+          if (!runs[ri].run) sched.ready_runs.push_back(ri);
+      } else {
+        sched.ready_maps.push_back(mi);
+        sched.total_weight += m.weight;
+      }
+      for (std::size_t ri : m.repeats)
+        if (!runs[ri].run) sched.total_weight += runs[ri].weight;
+    }
+    for (const auto& m : maps)
+      if (m.failed) {
+        sched.finished += 1 + m.repeats.size();
+        for (std::size_t ri : m.repeats) rep.errors.push_back({runs[ri].name, "not run: its world did not load"});
+      }
+    sched.unfinished = sched.total - sched.finished;
+  }
 
   // Workers: teaches first (they unlock repeats), then the heaviest repeat.
+  const bool one_task = !spec.task.empty();
   std::vector<SuiteError> errors;  // guarded by sched.mutex
   auto report_done = [&](std::size_t count, double weight, const std::string& line, bool error) {
     // Called with sched.mutex held.
@@ -880,7 +997,10 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
     else if (auto loaded = load_sim_map(dir); !loaded) error = loaded.error();
     else truth = std::move(loaded->truth);
     std::lock_guard lock(sched.mutex);
-    if (error) {
+    if (error && one_task) {
+      errors.push_back({"teach " + m.key, error->message});
+      report_done(1, m.weight, fmt::format("teach {}: ERROR: {}", m.key, error->message), true);
+    } else if (error) {
       m.failed = true;
       errors.push_back({"teach " + m.key, error->message});
       for (std::size_t ri : m.repeats) {
@@ -893,7 +1013,8 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
       m.truth = std::move(truth);
       m.length_m = done->length_m;
       ++outcome.teaches_run;
-      for (std::size_t ri : m.repeats) sched.ready_runs.push_back(ri);
+      if (!one_task)
+        for (std::size_t ri : m.repeats) sched.ready_runs.push_back(ri);
       report_done(1, m.weight,
                   fmt::format("teach {}: {} nodes over {:.1f} m, {:.0f} s wall", m.key, done->nodes, done->length_m, done->wall_s), false);
     }
@@ -912,6 +1033,7 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
     } else {
       SimRepeatOptions opt;
       opt.method = t.method;
+      opt.variant = t.spec.variant;
       opt.seed = t.seed;
       opt.speed_mps = t.speed_mps;
       // The paper's protocol: the robot is put down at the taught start, so the repeat starts at
@@ -924,6 +1046,7 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
       else {
         run = std::move(*parsed);
         run->dir = t.rel_dir;
+        run->method = t.spec.label();
         plot = slim_copy(*result);
       }
     }
@@ -970,6 +1093,13 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
     for (int j = 0; j < spec.jobs; ++j) pool.emplace_back(worker);
   }
   rep.errors.insert(rep.errors.end(), errors.begin(), errors.end());
+  if (one_task) {
+    rep.wall_s = seconds_since(t0);
+    if (!errors.empty()) return fail(ErrorCode::state, errors.front().task + ": " + errors.front().message);
+    for (const auto& t : runs)
+      if (t.run) rep.runs.push_back(*t.run);
+    return outcome;
+  }
 
   // Plot data of the reused runs, then the report in table order.
   for (auto& t : runs)

@@ -241,6 +241,7 @@ void visit(RepeatSection& c, V& v) {
   v.field("lost_distance_m", c.lost_distance_m, "... once it has travelled this far, m");
   v.field("min_correction_speed_mps", c.min_correction_speed_mps, "below this speed corrections integrate proportionally less time, m/s (our addition)");
   v.field("turn_correction", c.turn_correction, "at turning goals correct the goal heading from the goal node's offset (our addition)");
+  v.field("driven_past", c.driven_past, "a goal the base drove past counts as reached, whatever the heading (our addition)");
 }
 template <class V>
 void visit(BaselineSection& c, V& v) {
@@ -281,6 +282,7 @@ void visit(PolarConfig& c, V& v) {
   v.field("turn_radius_m", c.turn_radius_m, "closer than this: turn on the spot, m");
   v.field("k_turn", c.k_turn, "w = k_turn * heading error when turning on the spot");
   v.field("min_w_radps", c.min_w_radps, "slowest turn on the spot, rad/s");
+  v.field("max_w_radps", c.max_w_radps, "fastest turn (their max_w; the base's limits.w_max_radps applies too), rad/s");
 }
 template <class V>
 void visit(SmcConfig& c, V& v) {
@@ -308,6 +310,7 @@ void visit(ControlSection& c, V& v) {
   v.field("controller", c.controller, "smc (Nourizadeh, the paper's) or polar (Dall'Osto)");
   v.field("speed_mps", c.speed_mps, "repeat speed, m/s (the paper: 0.3-1.7)");
   v.section("limits", c.limits, "what the controllers may command");
+  v.field("brake_for_stops", c.brake_for_stops, "cap the speed to what stops the base at the next turning goal or the end (our addition)");
   v.section("polar", c.polar, "polar drive-to-pose controller (Dall'Osto et al.)");
   v.section("smc", c.smc, "sliding mode controller (Nourizadeh et al.; Jackal values)");
 }
@@ -420,6 +423,7 @@ LocaliserConfig Config::localiser_config(double goal_spacing_m, bool circular) c
   l.circular = circular;
   l.turn_correction = repeat.turn_correction;
   l.min_correction_speed_mps = repeat.min_correction_speed_mps;
+  l.driven_past = repeat.driven_past;
   return l;
 }
 
@@ -517,6 +521,8 @@ Result<void> validate(const Config& c, const std::string& name) {
   if (!(k.polar.turn_radius_m >= 0.0)) return bad("control.polar.turn_radius_m", "must be >= 0");
   if (!(k.polar.k_turn > 0.0)) return bad("control.polar.k_turn", "must be > 0");
   if (!(k.polar.min_w_radps >= 0.0)) return bad("control.polar.min_w_radps", "must be >= 0");
+  if (!(k.polar.max_w_radps > 0.0 && k.polar.max_w_radps >= k.polar.min_w_radps))
+    return bad("control.polar.max_w_radps", "must be > 0 and >= control.polar.min_w_radps");
   if (!(k.smc.c1 > 0.0)) return bad("control.smc.c1", "must be > 0");
   if (!(k.smc.c2 > 0.0)) return bad("control.smc.c2", "must be > 0");
   if (!(k.smc.uncertainty >= 0.0 && k.smc.uncertainty < 1.0)) return bad("control.smc.uncertainty", "must be in [0, 1)");

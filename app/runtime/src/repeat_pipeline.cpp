@@ -125,6 +125,7 @@ RepeatPipeline::RepeatPipeline(RepeatMatcher matcher, Localiser localiser, Globa
       use_polar_(polar_for(options.method, config)),
       options_(options),
       brake_mps2_(0.5 * config.control.limits.a_max_mps2),
+      brake_for_stops_(config.control.brake_for_stops),
       localise_(config.localise),
       global_config_(global_.config()),
       creeps_(uses_events(options.method)) {
@@ -208,6 +209,7 @@ Result<void> RepeatPipeline::set_config(const Config& config) {
   polar_.reset(last_cmd_);  // the base is moving: the acceleration limits count from its command
   smc_.reset(last_cmd_);
   brake_mps2_ = 0.5 * config.control.limits.a_max_mps2;
+  brake_for_stops_ = config.control.brake_for_stops;
   return {};
 }
 
@@ -390,7 +392,7 @@ VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, do
   constexpr double kArriveMps = 0.1;  // speed allowed at the stop goal itself (the controller ramps down from there)
   const double d_stop = (g.T_odom_goal.t() - o.T_odom_base.t()).norm() + (g.stop ? 0.0 : to_stop_m_[g.index]);
   const double v_cap = std::sqrt(kArriveMps * kArriveMps + 2.0 * brake_mps2_ * d_stop);
-  if (cmd.v_mps > v_cap) {
+  if (brake_for_stops_ && cmd.v_mps > v_cap) {
     // Keep the turn rate in proportion (the path's curvature), and the controllers' memory of
     // the command actually sent.
     cmd.w_radps *= v_cap / cmd.v_mps;

@@ -22,6 +22,7 @@
 #include "evtr/app/repeat_pipeline.hpp"
 #include "evtr/app/run_recorder.hpp"
 #include "evtr/app/sim_runs.hpp"
+#include "evtr/app/variants.hpp"
 #include "evtr/frames/binning.hpp"
 #include "evtr/metrics/nearest.hpp"
 #include "evtr/metrics/xte.hpp"
@@ -225,6 +226,7 @@ sim::SimConfig repeat_sim_config(const SimRepeatOptions& options) {
   sc.seed = options.seed;
   sc.events = uses_events(options.method);
   sc.gray = uses_gray(options.method);
+  sc.gray_rate_hz = options.gray_rate_hz;
   if (options.odom_scale) sc.robot.odom_scale = *options.odom_scale;
   return sc;
 }
@@ -257,6 +259,8 @@ RepeatPipelineOptions pipeline_options(const SimMap& map, const SimRepeatOptions
 Result<void> check_repeat_options(const SimRepeatOptions& options) {
   if (!(options.off_route_m >= 0.0)) return fail(ErrorCode::invalid_argument, "--off-route-m: must be >= 0 (0 disables the bound)");
   if (options.laps < 1) return fail(ErrorCode::invalid_argument, "--laps: must be at least 1");
+  if (!(options.gray_rate_hz > 0.0 && options.gray_rate_hz <= 1000.0))
+    return fail(ErrorCode::invalid_argument, "--gray-rate-hz: must be in (0, 1000]");
   return {};
 }
 
@@ -294,10 +298,13 @@ Result<void> check_repeat_options(const SimRepeatOptions& options, const SimMap&
   return {};
 }
 
-Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const SimRepeatOptions& options, const fs::path& out,
+Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& effective, const SimRepeatOptions& options, const fs::path& out,
                                    const RunProgress& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
-  if (auto ok = validate(config, "config"); !ok) return std::unexpected(ok.error());
+  if (auto ok = validate(effective, "config"); !ok) return std::unexpected(ok.error());
+  auto with_variant = variant_config(effective, options.method, options.variant);
+  if (!with_variant) return std::unexpected(with_variant.error());
+  const Config& config = *with_variant;
   const sim::Route* route = m.world.find_route(m.route);
   if (route == nullptr) return fail(ErrorCode::format, "map: no route '" + m.route + "' in its world");
   const RepeatMethod method = options.method;
@@ -332,6 +339,7 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& config, const 
 
   SimRepeatResult res;
   res.method = method_name(method);
+  res.variant = options.variant;
   res.world = m.world.name;
   res.route = m.route;
   res.speed_mps = speed;
@@ -432,6 +440,7 @@ std::string result_json(const SimRepeatResult& r) {
   if (!r.has_truth)  // no ground truth: no XTE, rather than a zero that reads as a perfect run
     for (const char* key : {"xte_mean_m", "xte_std_m", "xte_max_m"}) j[key] = nullptr;
   j["method"] = r.method;
+  j["variant"] = r.variant.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.variant);
   j["world"] = r.world;
   j["route"] = r.route;
   j["seed"] = r.seed;

@@ -259,7 +259,7 @@ bool Localiser::reached(const Pose2& T_odom_base) const noexcept {
   // A goal the base has driven past (beyond it along the segment from the previous goal, and not
   // far off to the side) is reached too, whatever the heading: otherwise a heading error of a few
   // degrees as the robot passes a goal would make the controller turn back for it.
-  return !goal_.stop && d < 2.0 * config_.goal_spacing_m && progress(prev_goal_.t(), goal_.T_odom_goal.t(), T_odom_base.t()) >= 1.0;
+  return config_.driven_past && !goal_.stop && d < 2.0 * config_.goal_spacing_m && progress(prev_goal_.t(), goal_.T_odom_goal.t(), T_odom_base.t()) >= 1.0;
 }
 
 LocaliserState Localiser::advance(const Pose2& T_odom_base_in) noexcept {

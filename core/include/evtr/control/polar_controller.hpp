@@ -16,6 +16,7 @@ struct PolarConfig {
   double turn_radius_m = 0.1;    ///< closer than this: turn on the spot to the goal heading
   double k_turn = 7.0;           ///< w = k_turn * heading error when turning on the spot
   double min_w_radps = 0.15;     ///< slowest turn on the spot (so a small error still closes)
+  double max_w_radps = 0.93;     ///< fastest turn (their max_w); the base's own limit applies too
   double speed_mps = 0.5;        ///< repeat speed: v of non-stop goals, cap of stop goals
 };
 

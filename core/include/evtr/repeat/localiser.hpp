@@ -46,6 +46,7 @@ struct LocaliserConfig {
   bool circular = false;                ///< after the last node continue with node 0
   bool turn_correction = false;         ///< at turning goals, correct the goal heading from the goal node's offset (our addition)
   double min_correction_speed_mps = 0.1;  ///< below this speed lateral and along-path corrections integrate proportionally less time
+  bool driven_past = true;              ///< a goal the base drove past counts as reached, whatever the heading (our addition)
 };
 
 /// Checks ranges; the message is "<field>: <why>" so callers can prefix where the field came from.

@@ -15,6 +15,7 @@
 
 #include "evtr/app/config.hpp"
 #include "evtr/app/sim_runs.hpp"
+#include "evtr/app/variants.hpp"
 #include "evtr/common/result.hpp"
 
 namespace evtr::app {
@@ -38,8 +39,9 @@ struct SuiteSpec {
   std::string name = "paper";            ///< suite name for the report ("paper", "smoke", "velocity")
   std::vector<std::string> worlds;       ///< table: world names (files worlds_dir/<name>.yaml)
   std::vector<SpeedCase> speeds;         ///< velocity: one entry per world (worlds is ignored)
-  std::vector<RepeatMethod> methods;     ///< methods, in table order
-  int seeds = 3;                         ///< repeats per map, with seeds 2, 3, ...
+  std::vector<MethodSpec> methods;       ///< methods (and variants), in table order
+  int seeds = 3;                         ///< repeats per map, with seeds first_seed, first_seed + 1, ...
+  std::uint64_t first_seed = 2;          ///< seed of the first repeat (2: the tuning seeds; 5: the held-out ones)
   std::uint64_t teach_seed = 1;          ///< seed of every teach
   std::filesystem::path worlds_dir;      ///< where the world files are
   std::filesystem::path out;             ///< output directory (created)
@@ -48,6 +50,9 @@ struct SuiteSpec {
   bool force = false;                    ///< redo everything (default: reuse finished maps and runs)
   bool plots = true;                     ///< draw the PNG plots
   std::string command_line;              ///< what produced it, for results.md
+  /// Run only this task (a name from list_suite_tasks(): "teach indoor-1", "indoor-1 event s5")
+  /// and write no report: one of many processes sharing `out` (docs/suite.md, "Across machines").
+  std::string task;
 };
 
 /// The paper's Table I suite ("paper": six worlds, three repeats) or the CI one ("smoke": world
@@ -72,7 +77,7 @@ struct SuiteWorld {
 /// One repeat of the report: the result.json fields the tables need, and all of them for the CSV.
 struct SuiteRun {
   std::string world;               ///< world name
-  std::string method;              ///< method name
+  std::string method;              ///< method label: the name, then ":variant" for a named variant
   std::uint64_t seed = 0;          ///< repeat seed
   double speed_mps = 0.0;          ///< repeat speed
   double teach_speed_mps = 0.0;    ///< teach speed
@@ -100,8 +105,9 @@ struct SuiteError {
 struct SuiteReport {
   SuiteKind kind = SuiteKind::table;   ///< which layout
   std::string name;                    ///< suite name
-  std::vector<std::string> methods;    ///< method names, in column order
+  std::vector<std::string> methods;    ///< method labels (MethodSpec::label), in column order
   int seeds = 0;                       ///< repeats per map
+  std::uint64_t first_seed = 2;        ///< the first repeat's seed
   std::vector<SuiteWorld> worlds;      ///< in row order
   std::vector<SpeedCase> speeds;       ///< velocity: the speeds of each world
   std::vector<SuiteRun> runs;          ///< every finished run
@@ -147,6 +153,17 @@ struct SuiteOutcome {
   std::size_t runs_reused = 0;      ///< repeats read back from result.json
   std::filesystem::path results_md; ///< DIR/results.md
 };
+
+/// The tasks of a suite that are left to do, for running them elsewhere (`sim table --list-tasks`).
+struct SuiteTaskList {
+  std::vector<std::string> ready;  ///< task names that can run now: every teach not done, the repeats of taught maps
+  std::size_t waiting = 0;         ///< repeats whose map is not taught yet
+  std::size_t done = 0;            ///< tasks already done in `out`
+};
+
+/// What is left of a suite in spec.out: prepares the directory and config.yaml as run_suite()
+/// does (so every task then runs with the same config) and reads what is finished.
+Result<SuiteTaskList> list_suite_tasks(const SuiteSpec& spec);
 
 /// Runs a suite: teaches (or reuses) every map into out/maps/, repeats into out/runs/<world>/,
 /// then writes out/config.yaml, results.csv, results.md and out/plots/. Task errors are

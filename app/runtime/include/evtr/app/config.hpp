@@ -80,6 +80,7 @@ struct RepeatSection {
   double lost_distance_m = 1.0;             ///< ... after travelling this far
   bool turn_correction = false;             ///< correct the heading at turning goals from the goal node's offset (our addition; off: docs/results.md)
   double min_correction_speed_mps = 0.1;    ///< below this speed corrections integrate proportionally less time (our addition)
+  bool driven_past = true;                  ///< a goal the base drove past counts as reached whatever the heading (our addition)
 };
 
 /// The localiser of the NCC baselines (Dall'Osto et al.'s localiser.py: per-image gains at the
@@ -118,6 +119,7 @@ struct ControlSection {
   ControllerKind controller = ControllerKind::smc;  ///< smc (the paper's) | polar (Dall'Osto's)
   double speed_mps = 0.5;                           ///< repeat speed (the paper ran 0.3-1.7 m/s)
   VelocityLimits limits;                            ///< speed and acceleration limits (Scout Mini)
+  bool brake_for_stops = true;                      ///< cap the speed to what stops the base at the next stop goal (our addition)
   PolarConfig polar;                                ///< polar controller gains (speed_mps is set from above)
   SmcConfig smc;                                    ///< sliding mode controller (speed_mps is set from above)
 };

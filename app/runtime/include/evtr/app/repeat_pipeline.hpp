@@ -179,6 +179,7 @@ class RepeatPipeline {
   bool use_polar_ = false;
   RepeatPipelineOptions options_;
   double brake_mps2_ = 0.0;
+  bool brake_for_stops_ = true;    // control.brake_for_stops
   LocaliseSection localise_;       // the config's localise section
   GlobalLocaliserConfig global_config_;  // how every (re)localisation decides
   bool creeps_ = true;             // the event methods creep; the NCC baselines decide on the first frame

@@ -75,6 +75,7 @@ struct LatencyModel {
 /// What `evtr sim repeat` does.
 struct SimRepeatOptions {
   RepeatMethod method = RepeatMethod::event;  ///< what repeats
+  std::string variant;             ///< a named variant of the method (variants.hpp), applied over the config; "" for none
   std::uint64_t seed = 2;          ///< simulator seed of the repeat (other odometry errors than the teach)
   double speed_mps = 0.0;          ///< repeat speed (0: the teach's speed)
   LatencyModel latency;            ///< match latency in virtual time
@@ -86,6 +87,7 @@ struct SimRepeatOptions {
   std::size_t prior_node = 0;      ///< the node of StartPrior::near
   std::optional<std::size_t> start_node;  ///< start at this node without localising (--start-node)
   std::optional<double> odom_scale;  ///< overrides sim::RobotConfig::odom_scale (odometry scale error; default 1)
+  double gray_rate_hz = 30.0;      ///< the conventional camera's frame rate (the NCC baselines; their gains are per image)
   double off_route_m = 1.0;        ///< fail ("off_route") once the robot is this far from the taught path (0: never)
   std::uint32_t laps = 1;          ///< times round the route (more than one: a map whose route closes, map_closure())
 };
@@ -153,6 +155,7 @@ struct SimRepeatResult {
   std::vector<CorrectionRow> correction_series;
   std::vector<TrackSample> teach_truth;  ///< the teach's ground truth (for plots)
   std::string method;                    ///< method name
+  std::string variant;                   ///< its variant (SimRepeatOptions::variant; empty: the defaults)
   std::string world;                     ///< world name
   std::string route;                     ///< route name
   double speed_mps = 0.0;                ///< repeat speed
