@@ -189,6 +189,8 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
   auto rt = smoke_runtime(dir, clock);
   ASSERT_TRUE(rt);
 
+  // The `until` bounds only catch a hang: the simulator runs in real time, and under ASan on a
+  // loaded machine it publishes a clock several times slower (4 nodes took over 15 s once).
   auto script = parse_script(R"(
     click filter
     type g_theta
@@ -202,7 +204,7 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
     until state teaching 10
     press w
     until teleop 5
-    until nodes 4 15
+    until nodes 4 60
     release w
     frames 3
     click Stop teach
@@ -210,7 +212,7 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
     click node 3
     frames 2
     click Start repeat
-    until state repeating 20
+    until state repeating 60
     click E-STOP
     until state estop 5
     screenshot )" + (dir / "end.png").string() + "\n",
@@ -262,7 +264,7 @@ TEST(Gui, TeachByTeleopThenRepeatThenEStopThroughImGuiInput) {
       }
     }
     last_state_line = f.state_line;
-    return frames < 5000;
+    return frames < 50000;  // the script ends it; this only bounds a hang
   };
   auto ran = run_gui(*rt, o);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -313,11 +315,13 @@ TEST(Gui, ARefusedStartShowsTheHypothesesAndStartsWhereTheOperatorSays) {
   config.localise.max_creep_m = 0.5;  // ... after 0.5 m of creeping
   auto rt = smoke_runtime(dir, clock, config);
   ASSERT_TRUE(rt);
+  // The `until` bounds only catch a hang: the simulator runs in real time, and under ASan on a
+  // loaded machine it publishes a clock several times slower (4 nodes took over 15 s once).
   auto script = parse_script(R"(
     click Start teach
     until state teaching 10
     press w
-    until nodes 6 15
+    until nodes 6 60
     release w
     frames 3
     click Stop teach
