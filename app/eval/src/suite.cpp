@@ -814,6 +814,11 @@ void plan_suite(const SuiteSpec& spec, SuiteReport& rep, std::vector<MapTask>& m
   }
 }
 
+// The first world that did not load, as the error of a suite that needs it.
+Error world_error(const SuiteReport& rep) {
+  return {ErrorCode::invalid_argument, rep.errors.front().task + ": " + rep.errors.front().message};
+}
+
 // The finished run of a task, when its result.json is there and parses.
 std::optional<SuiteRun> finished_run(const SuiteSpec& spec, const RepeatTask& t) {
   auto text = read_text(spec.out / t.rel_dir / "result.json");
@@ -873,7 +878,7 @@ Result<SuiteTaskList> list_suite_tasks(const SuiteSpec& spec) {
   std::vector<MapTask> maps;
   std::vector<RepeatTask> runs;
   plan_suite(spec, rep, maps, runs);
-  if (!rep.errors.empty()) return fail(ErrorCode::invalid_argument, rep.errors.front().task + ": " + rep.errors.front().message);
+  if (!rep.errors.empty()) return std::unexpected(world_error(rep));
   SuiteOutcome outcome;
   SuiteTaskList list;
   list.done = resume_suite(spec, maps, runs, outcome);
@@ -911,7 +916,7 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
                   fmt::format("--task '{}': no such task in this suite (`--list-tasks` prints them; e.g. 'teach {}', '{}')", spec.task,
                               maps.empty() ? std::string("WORLD") : maps.front().key, runs.empty() ? std::string("WORLD METHOD s2") : runs.front().name));
     if (map_it != maps.end()) {
-      if (map_it->failed) return fail(ErrorCode::invalid_argument, rep.errors.front().task + ": " + rep.errors.front().message);
+      if (map_it->failed) return std::unexpected(world_error(rep));
       if (load_sim_map(spec.out / "maps" / map_it->key)) {
         ++outcome.teaches_reused;
         return outcome;
@@ -920,14 +925,13 @@ Result<SuiteOutcome> run_suite(const SuiteSpec& spec, const SuiteProgress& progr
     } else {
       RepeatTask& t = *run_it;
       MapTask& m = maps[t.map];
-      if (m.failed) return fail(ErrorCode::invalid_argument, rep.errors.front().task + ": " + rep.errors.front().message);
+      if (m.failed) return std::unexpected(world_error(rep));
       t.run = finished_run(spec, t);
       if (t.run) {
         ++outcome.runs_reused;
         return outcome;
       }
-      std::error_code ec;
-      if (!fs::exists(spec.out / "maps" / m.key / "map.yaml", ec) || !load_sim_map(spec.out / "maps" / m.key))
+      if (!load_sim_map(spec.out / "maps" / m.key))
         return fail(ErrorCode::state, fmt::format("--task '{}': its map {} is not taught yet; run the task 'teach {}' first",
                                                   spec.task, (spec.out / "maps" / m.key).string(), m.key));
       m.reused = true;
