@@ -55,6 +55,8 @@ baseline:
   rho_bar: 0.1  # along-path NCC threshold
   global_min_score: 0.3  # global localisation refuses below this NCC
   lost_score: 0.05  # below this best NCC the robot may be lost (our addition)
+  lookahead_m: 0.13  # the controller drives to the virtual waypoint this far ahead of a goal, reached within this of it, m
+  goal_heading_tolerance_deg: 5  # and with the heading within this, degrees
 # global localisation at the start and after lost, every method (docs/repeat.md, Starting)
 localise:
   start_radius_m: 3  # at-start and near starts: hypotheses within this of the node, m, along the route (and in space on closed routes)
@@ -88,6 +90,7 @@ control:
     k_turn: 7  # w = k_turn * heading error when turning on the spot
     min_w_radps: 0.15  # slowest turn on the spot, rad/s
     max_w_radps: 0.93  # fastest turn (their max_w; the base's limits.w_max_radps applies too), rad/s
+    max_v_mps: 2.5  # their max_v: the repeat speed is capped to it (the base's limits.v_max_mps applies too), m/s
   # sliding mode controller (Nourizadeh et al.; Jackal values)
   smc:
     c1: 0.26038  # identified dynamics: dv/dt = (c3 w^2 - c4 v + v_r) / c1
@@ -108,6 +111,8 @@ control:
     phi2: 2.5  # boundary layer of sat(s2 / phi2)
     turn_radius_m: 0.1  # within this of a stop goal turn on the spot (our addition), m
     k_turn: 7  # w = k_turn * heading error when turning on the spot
+    max_v_mps: 0  # output saturation of |v|, 0 none (their threshold_vx 0.4; limits.v_max_mps applies too), m/s
+    max_w_radps: 0  # output saturation of |w|, 0 none (their threshold_omega 0.9425; limits.w_max_radps applies too), rad/s
 # the Scout Mini base over CAN (--base scout:IFACE, scout-fake; docs/hardware.md)
 scout:
   link_timeout_s: 0.2  # no 0x221 feedback for this long: the base link is lost (fault), s

@@ -43,6 +43,12 @@ TEST(Variants, BaselinesAsPublishedPinTheirLaunchFiles) {
     EXPECT_EQ(c->baseline.min_score, 0.1);
     EXPECT_EQ(c->baseline.rho_bar, 0.1);
     EXPECT_EQ(c->baseline.global_min_score, 0.5);
+    EXPECT_EQ(c->baseline.lookahead_m, 0.39);  // data_matching_jackal.launch: 1.3 x 0.3 m
+    EXPECT_EQ(c->baseline.goal_heading_tolerance_deg, 15.0);
+    EXPECT_EQ(c->control.polar.max_v_mps, 0.35);
+    EXPECT_EQ(c->control.polar.max_w_radps, 0.93);
+    EXPECT_EQ(c->control.smc.max_v_mps, 0.4);
+    EXPECT_EQ(c->control.smc.max_w_radps, 0.9425);
   }
 }
 

@@ -118,6 +118,16 @@ TEST(Polar, NonStopGoalsKeepTheRatioAtTheRepeatSpeed) {
   EXPECT_NEAR(sharp.w_radps / sharp.v_mps, sharp_stop.w_radps / sharp_stop.v_mps, 1e-9);
 }
 
+TEST(Polar, TheirMaxVCapsTheRepeatSpeed) {
+  PolarConfig cfg;
+  cfg.speed_mps = 0.6;
+  cfg.max_v_mps = 0.35;  // their Jackal launch file
+  const auto go = PolarController(cfg, {}).law({}, {1.0, 0.05, 0.0}, false);
+  EXPECT_NEAR(go.v_mps, 0.35, 1e-12);
+  cfg.max_v_mps = 2.5;
+  EXPECT_NEAR(PolarController(cfg, {}).law({}, {1.0, 0.05, 0.0}, false).v_mps, 0.6, 1e-12);
+}
+
 TEST(Polar, LimitsAndAccelerationsHoldOverASequence) {
   const VelocityLimits lim{1.0, 0.8, 1.0, 2.0};
   PolarConfig cfg;
@@ -173,6 +183,27 @@ TEST(Smc, TurnsOnTheSpotAtAStopGoal) {
     pose = pose * Pose2{0.0, 0.0, cmd.w_radps * 0.02};
   }
   EXPECT_NEAR(pose.yaw_rad, goal.yaw_rad, 1.0 * kDeg);
+}
+
+// Their controller.py saturates each output at its threshold (default.yaml: 0.4 m/s, 0.9425
+// rad/s) independently; 0 (the default) saturates nothing, the base's limits still apply.
+TEST(Smc, TheirOutputSaturationBoundsEachCommand) {
+  SmcConfig cfg;
+  const Pose2 far_left{2.0, 1.5, 1.0};
+  const auto open = SlidingModeController(cfg, {}).law({}, far_left, 0.6, 0.0, 0.3, 0.0).raw;
+  ASSERT_GT(std::abs(open.w_radps), 0.9425);
+  ASSERT_GT(std::abs(open.v_mps), 0.4);
+  cfg.max_v_mps = 0.4;
+  cfg.max_w_radps = 0.9425;
+  const auto theirs = SlidingModeController(cfg, {}).law({}, far_left, 0.6, 0.0, 0.3, 0.0).raw;
+  EXPECT_NEAR(std::abs(theirs.v_mps), 0.4, 1e-12);
+  EXPECT_NEAR(std::abs(theirs.w_radps), 0.9425, 1e-12);
+  EXPECT_EQ(std::signbit(theirs.w_radps), std::signbit(open.w_radps));
+  // v_d is capped to max_v too: on the goal, moving at the cap, nothing to correct.
+  cfg.speed_mps = 0.6;
+  SlidingModeController c(cfg, {});
+  const auto on = c.update({}, {0.0, 0.0, 0.0}, false, 0.4, 0.0, 0.02);
+  EXPECT_LE(on.v_mps, 0.4 + 1e-12);
 }
 
 TEST(Smc, LimitsAndAccelerationsHoldOverASequence) {

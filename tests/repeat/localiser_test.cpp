@@ -364,6 +364,36 @@ TEST(Localiser, GoalChainAdvancesWithinTheLookahead) {
   EXPECT_EQ(window_of(l), (std::vector<std::uint32_t>{3, 4, 5, 6, 7, 8, 9, 10, 11}));
 }
 
+// Dall'Osto's virtual waypoint (localiser.py, publish_goal): the controller drives to the point
+// waypoint_ahead_m beyond a non-stop goal along its heading, and the goal is reached within the
+// lookahead of that point, so the robot advances it about at the goal itself. Stop goals and the
+// end have none.
+TEST(Localiser, AVirtualWaypointAheadOfNonStopGoals) {
+  LocaliserConfig c = test_config();
+  c.waypoint_ahead_m = 0.39;
+  c.lookahead_fraction = 0.39 / c.goal_spacing_m;
+  Localiser l = make(straight(20, {9}), c);
+  start_at(l, 5, {1.0, 0.0, 0.0});
+  ASSERT_EQ(l.goal().index, 6u);  // at x = 1.2
+  EXPECT_NEAR(l.target().x_m, 1.59, 1e-12);
+  EXPECT_NEAR(l.target().y_m, 0.0, 1e-12);
+  l.advance({1.19, 0.0, 0.0});  // 0.40 m from the waypoint: not yet
+  EXPECT_EQ(l.goal().index, 6u);
+  l.advance({1.21, 0.0, 0.0});  // 0.38 m
+  EXPECT_EQ(l.goal().index, 7u);
+  EXPECT_NEAR(l.target().x_m, 1.79, 1e-12);
+  l.advance({1.41, 0.0, 0.0});
+  l.advance({1.61, 0.0, 0.0});
+  ASSERT_EQ(l.goal().index, 9u);  // a turning goal: driven to itself
+  EXPECT_TRUE(l.goal().stop);
+  EXPECT_NEAR(l.target().x_m, l.goal().T_odom_goal.x_m, 1e-12);
+  EXPECT_NEAR(l.target().yaw_rad, l.goal().T_odom_goal.yaw_rad, 1e-12);
+  // Without it the target is the goal and the goal is reached within the lookahead of itself.
+  Localiser plain = make(straight(20));
+  start_at(plain, 5, {1.0, 0.0, 0.0});
+  EXPECT_NEAR(plain.target().x_m, plain.goal().T_odom_goal.x_m, 1e-12);
+}
+
 // Our addition: a goal the base drove past counts as reached whatever the heading. Off (the
 // paper's goal chain, `repeat.driven_past: false`), only the lookahead and the heading count.
 TEST(Localiser, ADrivenPastGoalIsReachedOnlyWithTheRule) {

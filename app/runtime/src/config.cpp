@@ -252,6 +252,8 @@ void visit(BaselineSection& c, V& v) {
   v.field("rho_bar", c.rho_bar, "along-path NCC threshold");
   v.field("global_min_score", c.global_min_score, "global localisation refuses below this NCC");
   v.field("lost_score", c.lost_score, "below this best NCC the robot may be lost (our addition)");
+  v.field("lookahead_m", c.lookahead_m, "the controller drives to the virtual waypoint this far ahead of a goal, reached within this of it, m");
+  v.field("goal_heading_tolerance_deg", c.goal_heading_tolerance_deg, "and with the heading within this, degrees");
 }
 template <class V>
 void visit(LocaliseSection& c, V& v) {
@@ -283,6 +285,7 @@ void visit(PolarConfig& c, V& v) {
   v.field("k_turn", c.k_turn, "w = k_turn * heading error when turning on the spot");
   v.field("min_w_radps", c.min_w_radps, "slowest turn on the spot, rad/s");
   v.field("max_w_radps", c.max_w_radps, "fastest turn (their max_w; the base's limits.w_max_radps applies too), rad/s");
+  v.field("max_v_mps", c.max_v_mps, "their max_v: the repeat speed is capped to it (the base's limits.v_max_mps applies too), m/s");
 }
 template <class V>
 void visit(SmcConfig& c, V& v) {
@@ -304,6 +307,8 @@ void visit(SmcConfig& c, V& v) {
   v.field("phi2", c.phi2, "boundary layer of sat(s2 / phi2)");
   v.field("turn_radius_m", c.turn_radius_m, "within this of a stop goal turn on the spot (our addition), m");
   v.field("k_turn", c.k_turn, "w = k_turn * heading error when turning on the spot");
+  v.field("max_v_mps", c.max_v_mps, "output saturation of |v|, 0 none (their threshold_vx 0.4; limits.v_max_mps applies too), m/s");
+  v.field("max_w_radps", c.max_w_radps, "output saturation of |w|, 0 none (their threshold_omega 0.9425; limits.w_max_radps applies too), rad/s");
 }
 template <class V>
 void visit(ControlSection& c, V& v) {
@@ -486,6 +491,9 @@ Result<void> validate(const Config& c, const std::string& name) {
                         std::pair{"baseline.global_min_score", c.baseline.global_min_score},
                         std::pair{"baseline.lost_score", c.baseline.lost_score}})
     if (!(v >= -1.0 && v <= 1.0)) return bad(key, "must be in [-1, 1]");
+  if (!(c.baseline.lookahead_m > 0.0 && c.baseline.lookahead_m <= 1.0)) return bad("baseline.lookahead_m", "must be in (0, 1]");
+  if (!(c.baseline.goal_heading_tolerance_deg > 0.0 && c.baseline.goal_heading_tolerance_deg <= 180.0))
+    return bad("baseline.goal_heading_tolerance_deg", "must be in (0, 180]");
   if (!(c.teach.delta_d_m > 0.0 && c.teach.delta_d_m <= 100.0)) return bad("teach.delta_d_m", "must be in (0, 100]");
   if (!(c.teach.delta_alpha_deg > 0.0 && c.teach.delta_alpha_deg <= 180.0))
     return bad("teach.delta_alpha_deg", "must be in (0, 180]");
@@ -523,6 +531,9 @@ Result<void> validate(const Config& c, const std::string& name) {
   if (!(k.polar.min_w_radps >= 0.0)) return bad("control.polar.min_w_radps", "must be >= 0");
   if (!(k.polar.max_w_radps > 0.0 && k.polar.max_w_radps >= k.polar.min_w_radps))
     return bad("control.polar.max_w_radps", "must be > 0 and >= control.polar.min_w_radps");
+  if (!(k.polar.max_v_mps > 0.0 && k.polar.max_v_mps <= 2.5)) return bad("control.polar.max_v_mps", "must be in (0, 2.5]");
+  if (!(k.smc.max_v_mps >= 0.0 && k.smc.max_v_mps <= 2.5)) return bad("control.smc.max_v_mps", "must be in [0, 2.5] (0: none)");
+  if (!(k.smc.max_w_radps >= 0.0 && k.smc.max_w_radps <= 2.5)) return bad("control.smc.max_w_radps", "must be in [0, 2.5] (0: none)");
   if (!(k.smc.c1 > 0.0)) return bad("control.smc.c1", "must be > 0");
   if (!(k.smc.c2 > 0.0)) return bad("control.smc.c2", "must be > 0");
   if (!(k.smc.uncertainty >= 0.0 && k.smc.uncertainty < 1.0)) return bad("control.smc.uncertainty", "must be in [0, 1)");

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <fmt/format.h>
 
@@ -27,6 +28,12 @@ LocaliserConfig method_localiser(const Config& config, const RepeatPipelineOptio
     lc.lost_score = b.lost_score;
     lc.relocalise_half_width = std::max(lc.relocalise_half_width, lc.search_half_width);
     lc.max_correction_dt_s = std::max(lc.max_correction_dt_s, 2.0 / o.gray_rate_hz);
+    lc.lookahead_fraction = b.lookahead_m / delta_d_m;
+    lc.goal_heading_tolerance_rad = b.goal_heading_tolerance_deg * std::numbers::pi / 180.0;
+    // Dall'Osto's localiser publishes each non-stop goal moved ahead by the lookahead
+    // (localiser.py, publish_goal): the goal either controller drives to, the polar law or
+    // Nourizadeh's SMC on the same localiser.
+    lc.waypoint_ahead_m = b.lookahead_m;
   }
   return lc;
 }
@@ -278,7 +285,8 @@ void RepeatPipeline::advance_passed(const Pose2& base) noexcept {
     if (localiser_.nodes()[g.index].kind != NodeKind::turning && length_m > 1e-6) {
       const double along_m = seg.dot(base.t() - a.t()) / length_m;
       const double radius_m = g.stop ? cfg.turning_tolerance_m : cfg.lookahead_fraction * cfg.goal_spacing_m;
-      passed = along_m >= length_m - radius_m;
+      const double ahead_m = g.stop ? 0.0 : cfg.waypoint_ahead_m;  // the virtual waypoint lies that far beyond the goal
+      passed = along_m >= length_m + ahead_m - radius_m;
     } else {
       passed = std::abs(wrap_angle(base.yaw_rad - g.T_odom_goal.yaw_rad)) < std::abs(wrap_angle(base.yaw_rad - a.yaw_rad));
     }
@@ -387,8 +395,9 @@ VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, do
   }
   if (!repeating()) return {};
   const Goal& g = localiser_.goal();
-  VelocityCommand cmd = use_polar_ ? polar_.update(o.T_odom_base, g.T_odom_goal, g.stop, dt_s)
-                                   : smc_.update(o.T_odom_base, g.T_odom_goal, g.stop, o.v_mps, o.w_radps, dt_s);
+  const Pose2 target = localiser_.target();
+  VelocityCommand cmd = use_polar_ ? polar_.update(o.T_odom_base, target, g.stop, dt_s)
+                                   : smc_.update(o.T_odom_base, target, g.stop, o.v_mps, o.w_radps, dt_s);
   constexpr double kArriveMps = 0.1;  // speed allowed at the stop goal itself (the controller ramps down from there)
   const double d_stop = (g.T_odom_goal.t() - o.T_odom_base.t()).norm() + (g.stop ? 0.0 : to_stop_m_[g.index]);
   const double v_cap = std::sqrt(kArriveMps * kArriveMps + 2.0 * brake_mps2_ * d_stop);

@@ -27,16 +27,25 @@ std::vector<MethodVariant> method_variants(RepeatMethod method) {
     case RepeatMethod::dallosto:
     case RepeatMethod::nourizadeh:
       // QVPR/teach-repeat's launch files (../shared/reference/baselines.md): K_theta and K_p per
-      // image, search range 3, thresholds 0.1, and 0.5 to start (their Jackal launch file).
+      // image, search range 3, thresholds 0.1, and 0.5 to start; from data_matching_jackal.launch
+      // the lookahead (1.3 x its 0.3 m goal separation), the 15 degree goal tolerance and the
+      // polar controller's max_v 0.35 m/s and max_w 0.93 rad/s; the SMC's output saturation from
+      // skid_steer_sliding_mode_controller's default.yaml (0.4 m/s, 0.9425 rad/s).
       return {{"published",
                "as published: their launch files' K_theta 0.01 and K_p 0.01 per image, search range 3, "
-               "thresholds 0.1, start threshold 0.5",
+               "thresholds 0.1, start threshold 0.5, lookahead 0.39 m, goal tolerance 15 deg, their controllers' speed and turn caps",
                {{"baseline.k_theta_per_image", "0.01"},
                 {"baseline.k_rho_per_image", "0.01"},
                 {"baseline.search_half_width", "3"},
                 {"baseline.min_score", "0.1"},
                 {"baseline.rho_bar", "0.1"},
-                {"baseline.global_min_score", "0.5"}}}};
+                {"baseline.global_min_score", "0.5"},
+                {"baseline.lookahead_m", "0.39"},
+                {"baseline.goal_heading_tolerance_deg", "15"},
+                {"control.polar.max_v_mps", "0.35"},
+                {"control.polar.max_w_radps", "0.93"},
+                {"control.smc.max_v_mps", "0.4"},
+                {"control.smc.max_w_radps", "0.9425"}}}};
     case RepeatMethod::odom: return {};
   }
   return {};

@@ -24,7 +24,7 @@ VelocityCommand PolarController::law(const Pose2& T_odom_base, const Pose2& T_od
   const double beta = wrap_angle(-T_odom_base.yaw_rad - alpha + T_odom_goal.yaw_rad);
   double v = config_.k_rho * rho;
   double w = config_.k_alpha * alpha + config_.k_beta * beta;
-  const double v_cap = std::min(config_.speed_mps, limits_.v_max_mps);
+  const double v_cap = std::min({config_.speed_mps, config_.max_v_mps, limits_.v_max_mps});
   // Both cases keep w / v, so the robot follows the arc the law chose; non-stop goals run at the
   // repeat speed so it does not slow down at every goal (Dall'Osto's constant-speed mode).
   double scale = stop_at_goal ? std::min(1.0, v_cap / v) : v_cap / v;

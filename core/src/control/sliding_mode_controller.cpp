@@ -10,6 +10,9 @@ namespace {
 // The boundary-layer saturation that replaces sign() against chattering.
 double sat(double x) noexcept { return std::clamp(x, -1.0, 1.0); }
 
+// |x| limited to `limit`; a limit of 0 is none.
+double saturate(double x, double limit) noexcept { return limit > 0.0 ? std::clamp(x, -limit, limit) : x; }
+
 }  // namespace
 
 SlidingModeController::SlidingModeController(const SmcConfig& config, const VelocityLimits& limits) noexcept
@@ -61,7 +64,8 @@ SmcTerms SlidingModeController::law(const Pose2& T_odom_base, const Pose2& T_odo
   const double w_bar = -(C2max / den * (p.k2 - h2max)) * sat(t.s2 / p.phi2);
   const double v_eq = p.c1 * (h1 + e2 * w_eq / p.c2);
   const double v_bar = -(C1max * (std::abs(h1max) + std::abs(e2) * std::abs(w_bar) / C2min - p.k1)) * sat(t.s1 / p.phi1);
-  t.raw = {v_eq + v_bar, w_eq + w_bar};
+  // Their controller.py saturates the output: threshold * sat(x / threshold).
+  t.raw = {saturate(v_eq + v_bar, p.max_v_mps), saturate(w_eq + w_bar, p.max_w_radps)};
   return t;
 }
 
@@ -74,10 +78,11 @@ VelocityCommand SlidingModeController::track(const Pose2& T_odom_base, const Pos
 
 VelocityCommand SlidingModeController::update(const Pose2& T_odom_base, const Pose2& T_odom_goal, bool stop_at_goal,
                                               double v_mps, double w_radps, double dt_s) noexcept {
-  const double v_d = stop_at_goal ? 0.0 : std::min(config_.speed_mps, limits_.v_max_mps);
+  const double v_max = config_.max_v_mps > 0.0 ? std::min(config_.max_v_mps, limits_.v_max_mps) : limits_.v_max_mps;
+  const double v_d = stop_at_goal ? 0.0 : std::min(config_.speed_mps, v_max);
   if (stop_at_goal && (T_odom_goal.t() - T_odom_base.t()).norm() < config_.turn_radius_m) {
     last_ = law(T_odom_base, T_odom_goal, 0.0, 0.0, v_mps, w_radps);
-    last_.raw = {0.0, config_.k_turn * last_.e3_rad};
+    last_.raw = {0.0, saturate(config_.k_turn * last_.e3_rad, config_.max_w_radps)};
     previous_ = clamp_command(last_.raw, previous_, dt_s, limits_);
     return previous_;
   }

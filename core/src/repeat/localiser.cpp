@@ -18,7 +18,7 @@ Result<void> validate(const LocaliserConfig& c) {
   if (!(c.paper_rate_hz > 0.0)) return bad("paper_rate_hz", "must be > 0");
   if (!(c.max_correction_dt_s > 0.0)) return bad("max_correction_dt_s", "must be > 0");
   if (!(c.goal_spacing_m > 0.0)) return bad("goal_spacing_m", "must be > 0");
-  if (!(c.lookahead_fraction > 0.0 && c.lookahead_fraction <= 2.0)) return bad("lookahead_fraction", "must be in (0, 2]");
+  if (!(c.lookahead_fraction > 0.0 && c.lookahead_fraction <= 10.0)) return bad("lookahead_fraction", "must be in (0, 10]");
   if (!(c.goal_heading_tolerance_rad > 0.0 && c.goal_heading_tolerance_rad < 3.2))
     return bad("goal_heading_tolerance", "must be in (0, pi]");
   if (!(c.turning_tolerance_m > 0.0)) return bad("turning_tolerance_m", "must be > 0");
@@ -31,6 +31,7 @@ Result<void> validate(const LocaliserConfig& c) {
   if (!(c.lost_score >= 0.0 && c.lost_score <= 1.0)) return bad("lost_score", "must be in [0, 1]");
   if (!(c.lost_distance_m > 0.0)) return bad("lost_distance_m", "must be > 0");
   if (!(c.min_correction_speed_mps >= 0.0)) return bad("min_correction_speed_mps", "must be >= 0");
+  if (!(c.waypoint_ahead_m >= 0.0 && c.waypoint_ahead_m <= 10.0)) return bad("waypoint_ahead_m", "must be in [0, 10]");
   return {};
 }
 
@@ -248,8 +249,15 @@ void Localiser::start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us
   state_ = LocaliserState::repeating;
 }
 
+Pose2 Localiser::target() const noexcept {
+  if (goal_.stop || config_.waypoint_ahead_m <= 0.0) return goal_.T_odom_goal;
+  return goal_.T_odom_goal * Pose2{config_.waypoint_ahead_m, 0.0, 0.0};
+}
+
 bool Localiser::reached(const Pose2& T_odom_base) const noexcept {
-  const double d = (goal_.T_odom_goal.t() - T_odom_base.t()).norm();
+  // Measured from the target: with a virtual waypoint ahead (Dall'Osto's localiser.py) the goal
+  // is reached when the robot is within the lookahead of the point it drives to.
+  const double d = (target().t() - T_odom_base.t()).norm();
   const double heading = std::abs(wrap_angle(goal_.T_odom_goal.yaw_rad - T_odom_base.yaw_rad));
   // Stop goals (turning nodes, the end) are driven to; others count as reached at the lookahead
   // so the robot does not slow down at each of them.

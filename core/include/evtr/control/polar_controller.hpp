@@ -17,6 +17,7 @@ struct PolarConfig {
   double k_turn = 7.0;           ///< w = k_turn * heading error when turning on the spot
   double min_w_radps = 0.15;     ///< slowest turn on the spot (so a small error still closes)
   double max_w_radps = 0.93;     ///< fastest turn (their max_w); the base's own limit applies too
+  double max_v_mps = 2.5;        ///< their max_v: the repeat speed is capped to it (Jackal launch file: 0.35)
   double speed_mps = 0.5;        ///< repeat speed: v of non-stop goals, cap of stop goals
 };
 

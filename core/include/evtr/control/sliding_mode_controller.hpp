@@ -26,6 +26,8 @@ struct SmcConfig {
   double k2 = 9.5;           ///< robustness gain of w
   double phi1 = 3.5;         ///< boundary layer of sat(s1 / phi1)
   double phi2 = 2.5;         ///< boundary layer of sat(s2 / phi2)
+  double max_v_mps = 0.0;    ///< output saturation of |v_r|, 0 none (their default.yaml threshold_vx: 0.4); v_d is capped to it too
+  double max_w_radps = 0.0;  ///< output saturation of |w_r|, 0 none (their threshold_omega: 0.9425)
   double speed_mps = 0.5;    ///< repeat speed: v_d towards non-stop goals
   double turn_radius_m = 0.1;  ///< within this of a stop goal, turn on the spot (not in the published law)
   double k_turn = 7.0;       ///< w = k_turn * heading error when turning on the spot (Dall'Osto's value)
@@ -35,7 +37,7 @@ struct SmcConfig {
 struct SmcTerms {
   double e1_m = 0.0, e2_m = 0.0, e3_rad = 0.0;  ///< tracking error in the base frame
   double s1 = 0.0, s2 = 0.0;                    ///< sliding surfaces
-  VelocityCommand raw;                          ///< v_r, w_r before the limits
+  VelocityCommand raw;                          ///< v_r, w_r (their output saturation applied) before the limits
 };
 
 /// The SMC plus limits. Single-threaded: owned by the control loop.

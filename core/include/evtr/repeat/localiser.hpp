@@ -47,6 +47,7 @@ struct LocaliserConfig {
   bool turn_correction = false;         ///< at turning goals, correct the goal heading from the goal node's offset (our addition)
   double min_correction_speed_mps = 0.1;  ///< below this speed lateral and along-path corrections integrate proportionally less time
   bool driven_past = true;              ///< a goal the base drove past counts as reached, whatever the heading (our addition)
+  double waypoint_ahead_m = 0.0;        ///< non-stop goals are driven to the point this far ahead of them along their heading, and are reached by it (Dall'Osto's virtual waypoint); 0: the goal itself
 };
 
 /// Checks ranges; the message is "<field>: <why>" so callers can prefix where the field came from.
@@ -108,8 +109,12 @@ class Localiser {
 
   /// The state.
   LocaliserState state() const noexcept { return state_; }
-  /// The goal to drive to (meaningful while repeating).
+  /// The goal (meaningful while repeating).
   const Goal& goal() const noexcept { return goal_; }
+  /// The pose the controller drives to: the goal, or for a non-stop goal with waypoint_ahead_m
+  /// the point that far ahead of it along its heading (Dall'Osto's virtual waypoint, which keeps
+  /// the polar law's target at least that far from the robot).
+  Pose2 target() const noexcept;
   /// The previous goal k-1 in the odometry frame.
   const Pose2& previous_goal() const noexcept { return prev_goal_; }
   /// What the last update() did.

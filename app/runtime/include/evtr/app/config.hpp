@@ -93,6 +93,8 @@ struct BaselineSection {
   double rho_bar = 0.1;             ///< along-path NCC threshold (theirs: 0.1)
   double global_min_score = 0.3;    ///< global localisation refuses below this NCC
   double lost_score = 0.05;         ///< below this best NCC the robot may be lost (our addition)
+  double lookahead_m = 0.13;        ///< the controller drives to the point this far ahead of a goal, which is reached within this of it (localiser.py: 0.65 x 0.2 m)
+  double goal_heading_tolerance_deg = 5.0;  ///< and with the heading within this (localiser.py: 5)
 };
 
 /// Global localisation at a repeat's start and after lost, for every method (docs/repeat.md,
