@@ -107,12 +107,16 @@ TEST(RobotDevices, ATeleopTeachOnTheRobotStoresNodesAtTheDriversOdometryAndTheCa
   operator_thread.join();
   ASSERT_TRUE(run.has_value()) << run.error().message;
   EXPECT_FALSE(run->fault) << run->ended_by;
-  EXPECT_GT(run->events, 2'000'000u);  // about 1 Mev/s for 3 s
   EXPECT_GE(run->nodes, 4u) << run->ended_by;  // about 1.2 m at 0.5 m/s after the ramp, a node every 0.2 m
-  // The runtime keeps up with 1 Mev/s. Under a sanitizer it does not (TSan: 24 M of the camera's
-  // events shed over a 37 s run), which is the ring's rule: refused and counted, in bounded memory.
+  // The camera delivers about 1 Mev/s for 3 s and the runtime keeps up. Under a sanitizer it does
+  // not (TSan: 24 M of the camera's events shed over a 37 s run; 1.27 M taken in another), which is
+  // the ring's rule: refused and counted, in bounded memory. Either way nothing is lost uncounted.
 #if !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
+  EXPECT_GT(run->events, 2'000'000u);
   EXPECT_EQ(robot_devices.camera().dropped(), 0u);
+#else
+  EXPECT_GT(run->events, 0u);
+  EXPECT_GT(run->events + robot_devices.camera().dropped(), 2'000'000u);
 #endif
   EXPECT_NE(robot_devices.camera_status().find("evk4 FAKE4: "), std::string::npos) << robot_devices.camera_status();
   stop_firmware.store(true);
