@@ -199,11 +199,16 @@ TEST(Smc, TheirOutputSaturationBoundsEachCommand) {
   EXPECT_NEAR(std::abs(theirs.v_mps), 0.4, 1e-12);
   EXPECT_NEAR(std::abs(theirs.w_radps), 0.9425, 1e-12);
   EXPECT_EQ(std::signbit(theirs.w_radps), std::signbit(open.w_radps));
-  // v_d is capped to max_v too: on the goal, moving at the cap, nothing to correct.
+  // v_d is capped to max_v too: on the goal, moving at the cap, s1 = v_d - v has nothing to
+  // correct; without the cap v_d is the repeat speed, 0.2 m/s above.
   cfg.speed_mps = 0.6;
-  SlidingModeController c(cfg, {});
-  const auto on = c.update({}, {0.0, 0.0, 0.0}, false, 0.4, 0.0, 0.02);
-  EXPECT_LE(on.v_mps, 0.4 + 1e-12);
+  SlidingModeController capped(cfg, {});
+  (void)capped.update({}, {0.0, 0.0, 0.0}, false, 0.4, 0.0, 0.02);
+  EXPECT_NEAR(capped.last().s1, 0.0, 1e-12);
+  cfg.max_v_mps = 0.0;
+  SlidingModeController uncapped(cfg, {});
+  (void)uncapped.update({}, {0.0, 0.0, 0.0}, false, 0.4, 0.0, 0.02);
+  EXPECT_NEAR(uncapped.last().s1, 0.2, 1e-12);
 }
 
 TEST(Smc, LimitsAndAccelerationsHoldOverASequence) {
