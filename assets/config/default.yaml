@@ -48,14 +48,14 @@ repeat:
   driven_past: true  # a goal the base drove past counts as reached, whatever the heading (our addition)
 # localiser of the NCC baselines (Dall'Osto et al.)
 baseline:
-  search_half_width: 3  # sr: nodes searched either side of the goal (their launch files: 3)
-  k_theta_per_image: 0.01  # K_theta: lateral gain per conventional image
+  search_half_width: 5  # sr: nodes searched either side of the goal (their launch files: 3)
+  k_theta_per_image: 0.03  # K_theta: lateral gain per conventional image
   k_rho_per_image: 0.01  # K_p: along-path gain per conventional image
   min_score: 0.1  # no correction below this NCC
   rho_bar: 0.1  # along-path NCC threshold
   global_min_score: 0.3  # global localisation refuses below this NCC
   lost_score: 0.05  # below this best NCC the robot may be lost (our addition)
-  lookahead_m: 0.13  # the controller drives to the virtual waypoint this far ahead of a goal, reached within this of it, m
+  lookahead_m: 0.6  # the controller drives to the virtual waypoint this far ahead of a goal, reached within this of it, m
   goal_heading_tolerance_deg: 5  # and with the heading within this, degrees
 # global localisation at the start and after lost, every method (docs/repeat.md, Starting)
 localise:

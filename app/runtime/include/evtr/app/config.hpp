@@ -86,14 +86,14 @@ struct RepeatSection {
 /// The localiser of the NCC baselines (Dall'Osto et al.'s localiser.py: per-image gains at the
 /// conventional camera's rate; docs/baselines.md).
 struct BaselineSection {
-  int search_half_width = 3;        ///< sr: their launch files' search range
-  double k_theta_per_image = 0.01;  ///< K_theta: lateral gain per image
+  int search_half_width = 5;        ///< sr: nodes searched either side of the goal (their launch files: 3; the fair sweep chose 5)
+  double k_theta_per_image = 0.03;  ///< K_theta: lateral gain per image (theirs 0.01; the fair sweep chose 0.03, docs/results.md)
   double k_rho_per_image = 0.01;    ///< K_p: along-path gain per image
   double min_score = 0.1;           ///< no correction below this NCC (theirs: 0.1)
   double rho_bar = 0.1;             ///< along-path NCC threshold (theirs: 0.1)
   double global_min_score = 0.3;    ///< global localisation refuses below this NCC
   double lost_score = 0.05;         ///< below this best NCC the robot may be lost (our addition)
-  double lookahead_m = 0.13;        ///< the controller drives to the point this far ahead of a goal, which is reached within this of it (localiser.py: 0.65 x 0.2 m)
+  double lookahead_m = 0.6;         ///< the controller drives to the point this far ahead of a goal, which is reached within this of it (localiser.py: 0.65 x 0.2 m = 0.13; the fair sweep chose 0.6)
   double goal_heading_tolerance_deg = 5.0;  ///< and with the heading within this (localiser.py: 5)
 };
 
