@@ -62,8 +62,10 @@ localise:
   start_radius_m: 3  # at-start and near starts: hypotheses within this of the node, m, along the route (and in space on closed routes)
   speed_mps: 0.15  # creep speed while localising (event methods), m/s
   min_creep_m: 0.3  # creep at least this far before deciding (event methods), m
-  max_creep_m: 4  # creep at most this far while the hypotheses do not separate, then refuse (event methods), m
+  max_creep_m: 15  # creep at most this far while the hypotheses do not separate, then refuse (event methods), m
   step_m: 0.02  # score one frame per this much creeping, m
+  turn_test: true  # where the creep must stop at an in-place turn of a hypothesis still in the running, turn in place as it does and let the frames confirm or refute it (event methods)
+  turn_radps: 0.3  # turn rate of that test, rad/s
   margin: 0.02  # the best hypothesis must beat every rival by this mean score (at-start, near, relocalising)
   anywhere_margin: 0.04  # ... by this when it starts anywhere (the whole route: more rivals, a higher best rival by chance)
   exclusion_nodes: 3  # hypotheses this close to the best along the route are not its rivals, nodes

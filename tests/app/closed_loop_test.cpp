@@ -257,7 +257,7 @@ TEST_F(ClosedLoop, TheStartPriorDecidesWhereGlobalLocalisationLooks) {
   SimRepeatOptions opt;
   opt.method = RepeatMethod::event;
   opt.start = pose_part_way(*map_, k);
-  opt.max_duration_s = 40.0;  // creeping localise.max_creep_m (4 m) at 0.15 m/s takes 27 s
+  opt.max_duration_s = 130.0;  // creeping localise.max_creep_m (15 m) at 0.15 m/s takes 100 s
   // at-start (the default): the robot is 40 % along, far from every hypothesis near the start.
   const auto at_start = repeat("start 40 % along, at-start prior", opt);
   EXPECT_EQ(at_start.start_node, -1) << at_start.detail;

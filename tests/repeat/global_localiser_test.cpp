@@ -276,9 +276,10 @@ TEST(GlobalLocaliser, TheRoomAheadEndsWhereAHypothesisInTheRunningTurns) {
   ASSERT_TRUE(k);
   const GlobalFix b = creep(*k, 60, 3, 1.0, 0.6, 0.2, 24, 0.3);
   EXPECT_GT(b.room_m, 2.6);
-  // A route that steps 0.3 m sideways at node 30 leaves the straight line there.
+  // A route that steps 0.8 m sideways at node 30 leaves the straight line there: the chord from
+  // node 3 to a node past 30 passes more than kStraightLateralM from the route half way.
   auto bend = line(60);
-  for (std::size_t i = 30; i < 60; ++i) bend[i].T_odom_base.y_m = 0.3;
+  for (std::size_t i = 30; i < 60; ++i) bend[i].T_odom_base.y_m = 0.8;
   auto m = GlobalLocaliser::make(nodes(60), bend, config());
   ASSERT_TRUE(m);
   const GlobalFix c = creep(*m, 60, 3, 0.5, 0.7, 0.2);
@@ -307,6 +308,88 @@ TEST(GlobalLocaliser, AHypothesisWhoseRouteTurnsWhileTheRobotCreepsStraightIsOut
   auto h = GlobalLocaliser::make(nodes(60), line(60), config());
   ASSERT_TRUE(h);
   EXPECT_EQ(creep(*h, 60, 3, 2.0, 0.6, 0.2, 24, 0.6).status, FixStatus::not_distinct);
+}
+
+// A route along x to an in-place left turn at node 27 (nodes 27..33, 15 degrees a node), then on
+// along y: one corner.
+std::vector<MapNode> corner_route(std::size_t n) {
+  auto route = line(n);
+  for (std::size_t i = 27; i < n; ++i) {
+    const bool turning = i <= 33;
+    route[i].T_odom_base = turning ? Pose2{0.2 * 27, 0.0, 0.2618 * static_cast<double>(i - 26)}
+                                   : Pose2{0.2 * 27, 0.2 * static_cast<double>(i - 33), 1.5708};
+    route[i].kind = turning ? NodeKind::turning : NodeKind::normal;
+  }
+  return route;
+}
+
+// Creeps from node 22 to the corner at 27 with the frames as good against the truth as against
+// an alias 15 nodes on (on the leg after the turn), then turns in place as the pipeline does,
+// the turning frames scoring `turning_peak` against the node the truth's turn has reached.
+GlobalFix turn_test(double turning_peak, double* turn_rad = nullptr) {
+  const auto route = corner_route(60);
+  auto made = GlobalLocaliser::make(nodes(60), route, config());
+  EXPECT_TRUE(made);
+  GlobalLocaliser& g = *made;
+  GlobalFix f;
+  Pose2 stop;
+  for (int i = 0; i * 0.02 <= 1.5 + 1e-9; ++i) {  // as the pipeline creeps: until the room ends
+    stop = Pose2{0.2 * 22 + i * 0.02, 0.0, 0.0};
+    if (!g.wants(stop)) continue;
+    const auto at = 22 + static_cast<std::size_t>(std::llround(i * 0.02 / 0.2));
+    f = *g.add(stop, pick(g, stop, frame_at(60, at, 0.6, 0.2, 15, 0.6)));
+    if (f.crept_m >= 0.3 && f.room_m <= 0.0) break;
+  }
+  EXPECT_EQ(f.status, FixStatus::not_distinct);
+  EXPECT_LE(f.room_m, 0.0);
+  EXPECT_NEAR(f.crept_m, 1.0, 0.03);  // at the turning node 27
+  EXPECT_EQ(f.room_node, 27u);
+  auto turn = g.begin_turn_test(stop);
+  EXPECT_TRUE(turn) << turn.error().message;
+  if (!turn) return f;
+  if (turn_rad) *turn_rad = *turn;
+  EXPECT_TRUE(g.turn_testing());
+  for (double yaw = 0.0; yaw <= *turn + 1e-9; yaw += 0.01) {
+    const Pose2 pose{stop.x_m, 0.0, yaw};
+    if (!g.turn_wants(pose)) continue;
+    std::vector<CandidateMatch> m;
+    for (std::uint32_t node : g.turn_nodes_for(pose)) {
+      CandidateMatch c;
+      // The truth's turning node at this yaw (26 + yaw / 15 degrees, the last straight node 26 first).
+      c.score = node == 26 + static_cast<std::uint32_t>(std::llround(yaw / 0.2618)) ? turning_peak : 0.2;
+      m.push_back(c);
+    }
+    EXPECT_TRUE(g.add_turn(pose, m));
+  }
+  return g.finish_turn_test();
+}
+
+TEST(GlobalLocaliser, ATurnInPlaceWhereTheRouteTurnsConfirmsTheCorner) {
+  double turn = 0.0;
+  const GlobalFix f = turn_test(0.6, &turn);
+  EXPECT_NEAR(turn, 1.5708, 1e-3);  // from node 26 (heading 0) to 34 (90 degrees)
+  EXPECT_EQ(f.status, FixStatus::localised) << f.describe();
+  EXPECT_EQ(f.node, 34u);  // the first node after the turn
+  EXPECT_GE(f.turn_tested, 1u);  // the truth, and its neighbours within reach of the corner
+  EXPECT_NEAR(f.turn_score, 0.6, 1e-9);
+  EXPECT_NE(f.describe().find("turned in place"), std::string::npos) << f.describe();
+}
+
+TEST(GlobalLocaliser, ATurnWhoseFramesDoNotMatchRefutesIt) {
+  const GlobalFix f = turn_test(0.25);
+  EXPECT_EQ(f.status, FixStatus::turn_refuted) << f.describe();
+  EXPECT_NE(f.describe().find("deny it"), std::string::npos) << f.describe();
+}
+
+TEST(GlobalLocaliser, NoTurnTestWhileTheCreepHasRoom) {
+  auto g = GlobalLocaliser::make(nodes(60), corner_route(60), config());
+  ASSERT_TRUE(g);
+  EXPECT_FALSE(g->begin_turn_test(Pose2{}));  // no frame yet
+  (void)creep(*g, 60, 2, 0.5, 0.6, 0.2, 40, 0.6);
+  auto t = g->begin_turn_test(Pose2{});
+  ASSERT_FALSE(t);
+  EXPECT_NE(t.error().message.find("room"), std::string::npos) << t.error().message;
+  EXPECT_FALSE(g->turn_testing());
 }
 
 TEST(StartPrior, AtStartIsTheNodesWithinTheRadiusAlongTheRoute) {

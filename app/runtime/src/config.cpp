@@ -262,6 +262,8 @@ void visit(LocaliseSection& c, V& v) {
   v.field("min_creep_m", c.min_creep_m, "creep at least this far before deciding (event methods), m");
   v.field("max_creep_m", c.max_creep_m, "creep at most this far while the hypotheses do not separate, then refuse (event methods), m");
   v.field("step_m", c.step_m, "score one frame per this much creeping, m");
+  v.field("turn_test", c.turn_test, "where the creep must stop at an in-place turn of a hypothesis still in the running, turn in place as it does and let the frames confirm or refute it (event methods)");
+  v.field("turn_radps", c.turn_radps, "turn rate of that test, rad/s");
   v.field("margin", c.margin, "the best hypothesis must beat every rival by this mean score (at-start, near, relocalising)");
   v.field("anywhere_margin", c.anywhere_margin, "... by this when it starts anywhere (the whole route: more rivals, a higher best rival by chance)");
   v.field("exclusion_nodes", c.exclusion_nodes, "hypotheses this close to the best along the route are not its rivals, nodes");
@@ -511,6 +513,8 @@ Result<void> validate(const Config& c, const std::string& name) {
     return bad("localise.speed_mps", "must be in [0, control.limits.v_max_mps]");
   if (!(c.localise.max_creep_m >= c.localise.min_creep_m && c.localise.max_creep_m <= 100.0))
     return bad("localise.max_creep_m", "must be in [localise.min_creep_m, 100]");
+  if (!(c.localise.turn_radps > 0.0 && c.localise.turn_radps <= c.control.limits.w_max_radps))
+    return bad("localise.turn_radps", "must be in (0, control.limits.w_max_radps]");
   if (!(c.localise.gray_timeout_s > 0.0 && c.localise.gray_timeout_s <= 3600.0))
     return bad("localise.gray_timeout_s", "must be in (0, 3600]");
   const auto& k = c.control;

@@ -205,8 +205,10 @@ Result<std::unique_ptr<LiveRepeat>> LiveRepeat::make(const SimMap& m, const Conf
   if (!pipe) return std::unexpected(pipe.error());
   const double route_m = std::max(0.2, m.map.length_m());
   auto observer = RepeatObserver::make(m, o.run.off_route_m,
-                                       route ? repeat_budget_s(o.run.max_duration_s, *route, route_m, speed, o.run.laps)
-                                             : repeat_budget_s(o.run.max_duration_s, m.map, speed, o.run.laps),
+                                       route ? repeat_budget_s(o.run.max_duration_s, *route, route_m, speed, o.run.laps,
+                                                               localise_budget_s(config.localise))
+                                             : repeat_budget_s(o.run.max_duration_s, m.map, speed, o.run.laps,
+                                                               localise_budget_s(config.localise)),
                                        o.run.laps);
   if (!observer) return std::unexpected(observer.error());
   if (dev == nullptr) return fail(ErrorCode::invalid_argument, "live repeat: no devices");

@@ -146,21 +146,27 @@ void RepeatObserver::summarise(SimRepeatResult& res) const {
   }
 }
 
-double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps, std::uint32_t laps) {
+double localise_budget_s(const LocaliseSection& l) noexcept {
+  // The longest creep, a turn test (at most a full turn) and the turn back to decide after it.
+  return (l.speed_mps > 0.0 ? l.max_creep_m / l.speed_mps : 0.0) + (l.turn_test ? 2.0 * std::numbers::pi / l.turn_radps : 0.0);
+}
+
+double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps, std::uint32_t laps,
+                       double localise_s) {
   if (max_duration_s > 0) return max_duration_s;
   double turns = 0.0;
   for (const auto& st : route.steps) turns += st.is_turn ? std::fabs(st.turn_rad) : std::numbers::pi / 2;
   const double lap_s = route_len_m / speed_mps + turns / std::max(0.1, route.turn_radps);
-  return 3.0 * (laps == 1 ? lap_s : static_cast<double>(laps) * lap_s) + 60.0;
+  return 3.0 * (laps == 1 ? lap_s : static_cast<double>(laps) * lap_s) + 60.0 + localise_s;
 }
 
-double repeat_budget_s(double max_duration_s, const TopometricMap& map, double speed_mps, std::uint32_t laps) {
+double repeat_budget_s(double max_duration_s, const TopometricMap& map, double speed_mps, std::uint32_t laps, double localise_s) {
   if (max_duration_s > 0) return max_duration_s;
   double turns = 0.0;
   for (std::size_t i = 1; i < map.nodes.size(); ++i)
     turns += std::fabs(wrap_angle(map.nodes[i].T_odom_base.yaw_rad - map.nodes[i - 1].T_odom_base.yaw_rad));
   const double lap_s = std::max(0.2, map.length_m()) / speed_mps + turns / 0.5;
-  return 3.0 * static_cast<double>(laps) * lap_s + 60.0;
+  return 3.0 * static_cast<double>(laps) * lap_s + 60.0 + localise_s;
 }
 
 }  // namespace evtr::app

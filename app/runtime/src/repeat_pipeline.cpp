@@ -226,13 +226,20 @@ Result<void> RepeatPipeline::begin_localising(std::vector<std::uint32_t> hypothe
   auto global = GlobalLocaliser::make(std::move(hypotheses), localiser_.nodes(), g);
   if (!global) return std::unexpected(global.error());
   global_ = std::move(*global);
+  turn_tested_ = false;
   localise_from_ = T_odom_base;
   localise_from_us_ = t_us;
   return {};
 }
 
 Result<void> RepeatPipeline::localise(const RepeatFrame& frame, const Pose2& T_odom_base) {
-  if (!localising() || refused_ || !global_.wants(T_odom_base)) return {};
+  if (!localising() || refused_) return {};
+  if (global_.turn_testing()) {
+    if (!global_.turn_wants(T_odom_base)) return {};
+    if (auto ok = matcher_.match(frame, global_.turn_nodes_for(T_odom_base), global_matches_); !ok) return ok;
+    return global_.add_turn(T_odom_base, global_matches_);
+  }
+  if (!global_.wants(T_odom_base)) return {};
   if (auto ok = matcher_.match(frame, global_.nodes_for(T_odom_base), global_matches_); !ok) return ok;
   auto fix = global_.add(T_odom_base, global_matches_);
   if (!fix) return std::unexpected(fix.error());
@@ -365,30 +372,54 @@ void RepeatPipeline::follow_localiser() {
   }
 }
 
+void RepeatPipeline::refuse(const GlobalFix& f, double crept, bool no_room) {
+  const std::string why = f.frames > 0 ? f.describe() : std::string("no frame yet");
+  reason_ = fmt::format("not localised after creeping {:.2f} m ({} hypotheses, {} start{}): {}", crept, f.hypotheses,
+                        to_string(options_.prior),
+                        no_room ? fmt::format("; the route turns at node {} by a hypothesis still in the running", f.room_node)
+                                : std::string(),
+                        why);
+  if (f.top_count > 0)
+    reason_ += fmt::format("; the best hypotheses: {}. If you know where the robot is, start there (localise_at NODE)",
+                           f.describe_top());
+  localisation_ = why;
+  refused_ = true;
+  if (!relocalising_ && f.frames > 0) start_fix_ = f;
+  if (options_.wait_on_refusal) reason_ += " (waiting for the operator: localise_at NODE, or abort)";
+  else (void)mission_.handle(MissionEvent::not_localised);
+}
+
 VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, double dt_s) {
   if (localising() && refused_) return {};  // refused, waiting for the operator (wait_on_refusal)
   if (localising()) {
     const double crept = crept_m(o.T_odom_base);
+    if (global_.turn_testing()) {
+      if (std::abs(global_.turned_rad(o.T_odom_base)) < std::abs(turn_test_rad_))
+        return VelocityCommand{0.0, std::copysign(localise_.turn_radps, turn_test_rad_)};
+      const GlobalFix f = global_.finish_turn_test();
+      if (f.status == FixStatus::localised) {
+        if (!relocalising_) start_fix_ = f;
+        localisation_ = f.describe();
+        if (auto ok = start_at(f.node, o.T_odom_base, t_us); ok) return {};
+      }
+      refuse(f, crept, false);
+      return {};
+    }
     const GlobalFix& f = global_.last();
     // Creeping stops where the route turns by a hypothesis still in the running (past min_creep_m).
     const bool no_room = creeps_ && f.frames > 0 && f.crept_m >= global_.config().min_creep_m && f.room_m <= 0.0;
+    if (no_room && localise_.turn_test && !turn_tested_ && crept <= localise_.max_creep_m) {
+      // Turn in place as the route of the hypothesis that stopped the creep does: its frames decide.
+      if (auto turn = global_.begin_turn_test(o.T_odom_base); turn) {
+        turn_tested_ = true;
+        turn_test_rad_ = *turn;
+        return VelocityCommand{0.0, std::copysign(localise_.turn_radps, turn_test_rad_)};
+      }
+    }
     const bool give_up =
         creeps_ ? crept > localise_.max_creep_m || no_room : t_us - localise_from_us_ > from_seconds(localise_.gray_timeout_s);
     if (give_up) {
-      const std::string why = f.frames > 0 ? f.describe() : std::string("no frame yet");
-      reason_ = fmt::format("not localised after creeping {:.2f} m ({} hypotheses, {} start{}): {}", crept, f.hypotheses,
-                            to_string(options_.prior),
-                            no_room ? fmt::format("; the route turns at node {} by a hypothesis still in the running", f.room_node)
-                                    : std::string(),
-                            why);
-      if (f.top_count > 0)
-        reason_ += fmt::format("; the best hypotheses: {}. If you know where the robot is, start there (localise_at NODE)",
-                               f.describe_top());
-      localisation_ = why;
-      refused_ = true;
-      if (!relocalising_ && f.frames > 0) start_fix_ = f;
-      if (options_.wait_on_refusal) reason_ += " (waiting for the operator: localise_at NODE, or abort)";
-      else (void)mission_.handle(MissionEvent::not_localised);
+      refuse(f, crept, no_room);
       return {};
     }
     return creeps_ ? VelocityCommand{localise_.speed_mps, 0.0} : VelocityCommand{};

@@ -347,7 +347,8 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& effective, con
   res.seed = options.seed;
   res.teach_truth = m.truth;
 
-  const double budget_s = repeat_budget_s(options.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed, options.laps);
+  const double budget_s = repeat_budget_s(options.max_duration_s, *route, std::max(0.2, m.map.length_m()), speed, options.laps,
+                                          localise_budget_s(config.localise));
   // The observer: ground truth, outside the pipeline.
   auto observer_made = RepeatObserver::make(m, options.off_route_m, budget_s, options.laps);
   if (!observer_made) return std::unexpected(observer_made.error());

@@ -80,12 +80,16 @@ std::string_view to_string(FixStatus status) noexcept {
     case FixStatus::not_distinct: return "not_distinct";
     case FixStatus::end_of_route: return "end_of_route";
     case FixStatus::localised: return "localised";
+    case FixStatus::turn_refuted: return "turn_refuted";
   }
   return "?";
 }
 
 std::string GlobalFix::describe() const {
-  std::string s = has_rival ? fmt::format("best node {} (mean score {:.3f} over {} frames), runner-up node {} ({:.3f}): ", node,
+  std::string s = turn_tested > 0 ? fmt::format("turned in place as the route turns at {} node{} (the best scored {:.3f} while turning); ",
+                                                turn_tested, turn_tested == 1 ? "" : "s", turn_score)
+                                  : std::string();
+  s += has_rival ? fmt::format("best node {} (mean score {:.3f} over {} frames), runner-up node {} ({:.3f}): ", node,
                                           score, frames, runner_up_node, runner_up_score)
                             : fmt::format("best node {} (mean score {:.3f} over {} frames), no rival: ", node, score, frames);
   switch (status) {
@@ -94,6 +98,9 @@ std::string GlobalFix::describe() const {
     case FixStatus::not_distinct: return s + fmt::format("not distinct (margin {:.3f} < {:.3f})", margin, margin_needed);
     case FixStatus::end_of_route: return s + "that is the end of the route: nothing to repeat";
     case FixStatus::localised: return s + "started";
+    case FixStatus::turn_refuted:
+      return s + fmt::format("the frames while turning deny it (below {:.0f} % of its mean before, or below global_min_score {:.2f})",
+                             100.0 * GlobalLocaliser::kTurnPassFraction, min_score);
   }
   return s;
 }
@@ -125,24 +132,29 @@ GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::spa
       ok_(hypotheses_.size(), 1),
       seen_(nodes.size(), 0) {
   poses_.reserve(nodes.size());
-  for (const MapNode& m : nodes) poses_.push_back(m.T_odom_base);
-  // The straight route ahead of each hypothesis's node: along its heading, up to the first
-  // turning node, the first node more than kStraightLateralM off that line, or the end of an
-  // open route.
+  turning_.reserve(nodes.size());
+  for (const MapNode& m : nodes) poses_.push_back(m.T_odom_base), turning_.push_back(m.kind == NodeKind::turning ? 1 : 0);
+  // The straight route ahead of each hypothesis's node: up to the first turning node, the
+  // first node j whose chord from the hypothesis's node passes more than kStraightLateralM from
+  // the route's node half way (the map's odometry drifts, so a straight hallway is a gentle arc
+  // in it: the chord follows the arc where a line along the node's heading would not), a node
+  // that goes back along the chord, or the end of an open route.
   const std::size_t n = nodes.size();
   straight_m_.assign(hypotheses_.size(), 0.0);
   bend_.assign(hypotheses_.size(), 0);
   for (std::size_t i = 0; i < hypotheses_.size(); ++i) {
     const std::size_t k = hypotheses_[i];
     const Pose2& a = poses_[k];
-    const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
     double ahead = 0.0;
     std::size_t at = k;
     for (std::size_t step = 1; step < n; ++step) {
       const std::size_t j = k + step < n ? k + step : (config_.circular ? k + step - n : n);
       if (j == n) break;
       const Eigen::Vector2d d = poses_[j].t() - a.t();
-      const double along = c * d.x() + s * d.y(), lateral = -s * d.x() + c * d.y();
+      const double along = d.norm();
+      const std::size_t mid = (k + step / 2) % n;
+      const Eigen::Vector2d m = poses_[mid].t() - a.t();
+      const double lateral = along > 1e-9 ? (d.x() * m.y() - d.y() * m.x()) / along : 0.0;
       if (std::abs(lateral) > kStraightLateralM || along < ahead) break;
       ahead = along, at = j;
       if (nodes[j].kind == NodeKind::turning || ahead >= kMaxRoomM) break;
@@ -161,6 +173,8 @@ void GlobalLocaliser::reset() noexcept {
   frames_ = 0;
   last_crept_m_ = -1.0;
   prepared_ = false;
+  testing_ = false;
+  tested_.clear();
   last_ = GlobalFix{};
   last_.min_score = config_.min_score;
   last_.margin_needed = config_.margin;
@@ -239,7 +253,9 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   for (std::size_t i = 0; i < h; ++i) {
     const std::size_t at = std::min(node_after(i, n_crept), route_nodes_ - 1);
     const double route_turn = wrap_angle(poses_[at].yaw_rad - poses_[hypotheses_[i]].yaw_rad);
-    ok_[i] = std::abs(wrap_angle(route_turn - odom_turn)) <= kTurnMismatchDeg * std::numbers::pi / 180.0 ? 1 : 0;
+    // At the first node of its turn (its bend) a hypothesis puts the robot at the corner, about to
+    // turn: still in the running, so that it bounds the room and the turn test can try it.
+    ok_[i] = at == bend_[i] || std::abs(wrap_angle(route_turn - odom_turn)) <= kTurnMismatchDeg * std::numbers::pi / 180.0 ? 1 : 0;
     consistent += static_cast<std::size_t>(ok_[i]);
   }
   if (consistent == 0) std::fill(ok_.begin(), ok_.end(), char{1});
@@ -277,7 +293,7 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   for (std::size_t i = 0; i < h; ++i) {
     if (!ok_[i] || sum_[i] < plausible) continue;
     const double room = straight_m_[i] - crept;
-    if (room < f.room_m) f.room_m = room, f.room_node = bend_[i];
+    if (room < f.room_m) f.room_m = room, f.room_node = bend_[i], room_hyp_ = i;
   }
   // The best few, each more than exclusion_nodes along the route from those before it.
   const auto ex = static_cast<std::size_t>(config_.exclusion_nodes);
@@ -297,6 +313,153 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   else if (best_mean < config_.min_score) f.status = FixStatus::below_min_score;
   else if (margin < config_.margin) f.status = FixStatus::not_distinct;
   else if (f.node + 1 >= route_nodes_ && !config_.circular) f.status = FixStatus::end_of_route;
+  else f.status = FixStatus::localised;
+  last_ = f;
+  return f;
+}
+
+// The in-place turn of hypothesis i's route at its bend: its last straight node, the first node
+// after the turn and the route's turn at each node between (accumulated, so 360 degrees stays 360).
+// False when its straight route does not end in an in-place turn.
+static bool corner_turn(std::span<const Pose2> poses, std::span<const char> turning, std::size_t bend, bool circular,
+                        std::size_t& first, std::size_t& after, std::vector<double>& rel_yaw) {
+  const std::size_t n = poses.size();
+  // The straight route may end a node or two before the first turning node (a node that moved
+  // and turned a little).
+  for (int k = 0; k < 2 && !turning[bend] && (bend + 1 < n || circular); ++k) bend = (bend + 1) % n;
+  if (!turning[bend] || (bend == 0 && !circular)) return false;
+  first = bend == 0 ? n - 1 : bend - 1;
+  rel_yaw.assign(1, 0.0);
+  std::size_t j = first;
+  for (std::size_t step = 0; step < n; ++step) {
+    const std::size_t next = j + 1 < n ? j + 1 : (circular ? 0 : n);
+    if (next == n) return false;  // an open route that ends in its turn
+    rel_yaw.push_back(rel_yaw.back() + wrap_angle(poses[next].yaw_rad - poses[j].yaw_rad));
+    j = next;
+    if (!turning[j]) break;
+  }
+  after = j;
+  return !turning[after];
+}
+
+Result<double> GlobalLocaliser::begin_turn_test(const Pose2& T_odom_base) {
+  if (testing_) return fail(ErrorCode::state, "global localisation: a turn test is already running");
+  if (last_.frames == 0 || last_.room_m > 0.0) return fail(ErrorCode::state, "global localisation: the creep still has room");
+  // The test confirms or refutes the leader: the hypothesis that stopped the creep must be the best.
+  std::size_t best = hypotheses_.size();
+  for (std::size_t i = 0; i < hypotheses_.size(); ++i)
+    if (ok_[i] && (best == hypotheses_.size() || sum_[i] > sum_[best])) best = i;
+  if (room_hyp_ != best)
+    return fail(ErrorCode::state, fmt::format("global localisation: the route turns at node {} by a hypothesis that is not the best",
+                                              bend_[room_hyp_]));
+  Tested primary;
+  primary.hyp = room_hyp_;
+  if (!corner_turn(poses_, turning_, bend_[room_hyp_], config_.circular, primary.first, primary.after, primary.rel_yaw))
+    return fail(ErrorCode::state, fmt::format("global localisation: the route does not turn in place at node {}", bend_[room_hyp_]));
+  const double turn = primary.rel_yaw.back();
+  // A turn that ends facing the way the robot came (a full rotation) leaves every hypothesis
+  // that does not turn consistent with the odometry: it tells nothing.
+  if (std::abs(wrap_angle(turn)) < kTurnMinNetDeg * std::numbers::pi / 180.0)
+    return fail(ErrorCode::state, fmt::format("global localisation: the route's turn at node {} ends where it began ({:.0f} degrees)",
+                                              bend_[room_hyp_], turn * 180.0 / std::numbers::pi));
+  tested_.clear();
+  tested_.push_back(std::move(primary));
+  // Every other hypothesis whose route turns the same way within reach: once the robot has
+  // turned, these are the ones that can still be where it is.
+  const double tolerance = kTurnAngleToleranceDeg * std::numbers::pi / 180.0;
+  for (std::size_t i = 0; i < hypotheses_.size(); ++i) {
+    if (i == room_hyp_ || !ok_[i] || straight_m_[i] - last_.crept_m > kTurnReachM) continue;
+    Tested t;
+    t.hyp = i;
+    if (!corner_turn(poses_, turning_, bend_[i], config_.circular, t.first, t.after, t.rel_yaw)) continue;
+    if (t.rel_yaw.back() * turn <= 0.0 || std::abs(t.rel_yaw.back() - turn) > tolerance) continue;
+    tested_.push_back(std::move(t));
+  }
+  testing_ = true;
+  test_yaw_ = T_odom_base.yaw_rad;
+  test_acc_ = 0.0;
+  test_turn_ = turn;
+  test_last_ = -1.0;
+  test_frames_ = 0;
+  test_slot_.assign(tested_.size(), -1);
+  return turn;
+}
+
+double GlobalLocaliser::turned_rad(const Pose2& T_odom_base) noexcept {
+  if (!testing_) return 0.0;
+  test_acc_ += wrap_angle(T_odom_base.yaw_rad - test_yaw_);
+  test_yaw_ = T_odom_base.yaw_rad;
+  return test_acc_;
+}
+
+bool GlobalLocaliser::turn_wants(const Pose2& T_odom_base) noexcept {
+  return testing_ && (test_frames_ == 0 || std::abs(turned_rad(T_odom_base)) - test_last_ >= kTurnStepRad);
+}
+
+std::size_t GlobalLocaliser::nearest_turn_node(const Tested& t, double turned) const noexcept {
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < t.rel_yaw.size(); ++k)
+    if (std::abs(t.rel_yaw[k] - turned) < std::abs(t.rel_yaw[best] - turned)) best = k;
+  return (t.first + best) % route_nodes_;
+}
+
+std::span<const std::uint32_t> GlobalLocaliser::turn_nodes_for(const Pose2& T_odom_base) {
+  const double turned = turned_rad(T_odom_base);
+  wanted_.clear();
+  for (const Tested& t : tested_) {
+    const std::size_t at = nearest_turn_node(t, turned);
+    if (!seen_[at]) seen_[at] = 1, wanted_.push_back(static_cast<std::uint32_t>(at));
+  }
+  std::sort(wanted_.begin(), wanted_.end());
+  for (std::uint32_t w : wanted_) seen_[w] = 0;
+  for (std::size_t i = 0; i < tested_.size(); ++i)
+    test_slot_[i] = static_cast<std::int32_t>(
+        std::lower_bound(wanted_.begin(), wanted_.end(), static_cast<std::uint32_t>(nearest_turn_node(tested_[i], turned))) - wanted_.begin());
+  prepared_ = true;
+  return wanted_;
+}
+
+Result<void> GlobalLocaliser::add_turn(const Pose2& T_odom_base, std::span<const CandidateMatch> matches) {
+  if (!testing_ || !prepared_) return fail(ErrorCode::state, "global localisation: add_turn() needs turn_nodes_for() first");
+  if (matches.size() != wanted_.size())
+    return fail(ErrorCode::invalid_argument,
+                fmt::format("global localisation: {} nodes to match but {} matches", wanted_.size(), matches.size()));
+  prepared_ = false;
+  for (std::size_t i = 0; i < tested_.size(); ++i) tested_[i].sum += matches[static_cast<std::size_t>(test_slot_[i])].score;
+  ++test_frames_;
+  test_last_ = std::abs(turned_rad(T_odom_base));
+  return {};
+}
+
+GlobalFix GlobalLocaliser::finish_turn_test() {
+  GlobalFix f = last_;
+  if (!testing_) return f;
+  testing_ = false;
+  const double frames = static_cast<double>(frames_), turning = static_cast<double>(std::max(test_frames_, 1));
+  auto whole = [&](const Tested& t) { return (sum_[t.hyp] + t.sum) / (frames + static_cast<double>(test_frames_)); };
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < tested_.size(); ++i)
+    if (whole(tested_[i]) > whole(tested_[best])) best = i;
+  const Tested& b = tested_[best];
+  const double turn_mean = b.sum / turning, before = sum_[b.hyp] / frames;
+  f.turn_tested = tested_.size();
+  f.turn_score = test_frames_ > 0 ? turn_mean : 0.0;
+  f.node = b.after;
+  f.score = whole(b);
+  f.has_rival = false;
+  f.top_count = 0;
+  double second = -1.0;
+  for (std::size_t i = 0; i < tested_.size(); ++i) {
+    if (f.top_count < GlobalFix::kTop) f.top[f.top_count++] = {static_cast<std::uint32_t>(tested_[i].after), whole(tested_[i])};
+    if (i == best || apart(tested_[i].hyp, b.hyp) <= static_cast<std::size_t>(config_.exclusion_nodes)) continue;
+    if (whole(tested_[i]) > second) second = whole(tested_[i]), f.runner_up_node = tested_[i].after, f.has_rival = true;
+  }
+  std::sort(f.top.begin(), f.top.begin() + static_cast<std::ptrdiff_t>(f.top_count),
+            [](const Hypothesis& x, const Hypothesis& y) { return x.score > y.score; });
+  f.runner_up_score = f.has_rival ? second : 0.0;
+  f.margin = f.has_rival ? f.score - second : f.score;
+  if (test_frames_ == 0 || turn_mean < config_.min_score || turn_mean < kTurnPassFraction * before) f.status = FixStatus::turn_refuted;
+  else if (f.margin < config_.margin) f.status = FixStatus::not_distinct;
   else f.status = FixStatus::localised;
   last_ = f;
   return f;

@@ -77,6 +77,7 @@ enum class FixStatus : std::uint8_t {
   not_distinct,     ///< the best does not beat its rivals by the margin
   end_of_route,     ///< the best is the last node of an open route: nothing to repeat
   localised,        ///< the robot is at `node`
+  turn_refuted,     ///< the robot turned in place where the best's route turns, and the frames denied it
 };
 
 /// "creeping", "below_min_score", "not_distinct", "end_of_route", "localised".
@@ -103,6 +104,10 @@ struct GlobalFix {
   /// kStraightLateralM, or ends, less the distance crept. At most kMaxRoomM.
   double room_m = 0.0;
   std::size_t room_node = 0;               ///< the node, by the hypothesis that bounds room_m, where the route turns
+  /// After a turn test (GlobalLocaliser::begin_turn_test()): the nodes it tested (0 before one), and
+  /// the mean score of the best one's frames while the robot turned.
+  std::size_t turn_tested = 0;
+  double turn_score = 0.0;                 ///< see turn_tested
   /// The best hypotheses, best first, each more than exclusion_nodes from those before it
   /// (`top_count` of them): what an operator chooses from after a refusal.
   std::array<Hypothesis, kTop> top{};
@@ -121,7 +126,7 @@ struct GlobalFix {
 class GlobalLocaliser {
  public:
   /// A route that leaves the creep's straight line by more than this has turned (GlobalFix::room_m).
-  static constexpr double kStraightLateralM = 0.15;
+  static constexpr double kStraightLateralM = 0.3;
   /// room_m is not measured beyond this.
   static constexpr double kMaxRoomM = 100.0;
   /// A hypothesis whose route turned more than this differently from the odometry over the
@@ -152,6 +157,43 @@ class GlobalLocaliser {
   /// The parameters.
   const GlobalLocaliserConfig& config() const noexcept { return config_; }
 
+  /// The turn test (docs/repeat.md, "Starting"). When the creep has no room left because a
+  /// hypothesis still in the running has reached an in-place turn of its route, the robot turns
+  /// in place as that route does (safe wherever it is) and its frames are matched against the
+  /// turning nodes of every hypothesis in the running that turns there the same way. A
+  /// hypothesis whose route does not turn there cannot be where the robot is once it has turned;
+  /// one that does is confirmed by its frames or refuted by them. begin_turn_test() starts a test
+  /// at the last decision and returns the signed angle to turn by (radians, left positive); it
+  /// fails when the room is not bounded by such a turn of the best hypothesis, or when the turn
+  /// ends facing the way it began (a full rotation: every straight hypothesis would agree).
+  Result<double> begin_turn_test(const Pose2& T_odom_base);
+  /// True while a turn test runs.
+  bool turn_testing() const noexcept { return testing_; }
+  /// How far the robot has turned since the test began (radians, signed as the turn).
+  double turned_rad(const Pose2& T_odom_base) noexcept;
+  /// During a test: true when a frame at `T_odom_base` should be scored (one per kTurnStepRad).
+  bool turn_wants(const Pose2& T_odom_base) noexcept;
+  /// During a test: the nodes a frame at `T_odom_base` must be matched against (each tested
+  /// hypothesis's turning node nearest the robot's turn so far), in route order.
+  std::span<const std::uint32_t> turn_nodes_for(const Pose2& T_odom_base);
+  /// During a test: scores one frame (one match per turn_nodes_for() node of the same pose).
+  Result<void> add_turn(const Pose2& T_odom_base, std::span<const CandidateMatch> matches);
+  /// Ends the test once the robot has turned: localised at the node after the turn of the best
+  /// tested hypothesis when its frames while turning scored at least kTurnPassFraction of its
+  /// mean before and min_score, and its whole mean beats the other tested hypotheses that are
+  /// its rivals by the margin; turn_refuted when its frames denied the turn; not_distinct otherwise.
+  GlobalFix finish_turn_test();
+  /// A test's frames while turning must score this fraction of the hypothesis's mean before.
+  static constexpr double kTurnPassFraction = 0.8;
+  /// Hypotheses whose turn begins within this of where the robot stopped are tested too.
+  static constexpr double kTurnReachM = 0.3;
+  /// ... when their turn is within this of the turn the robot makes.
+  static constexpr double kTurnAngleToleranceDeg = 30.0;
+  /// A turn tests only when it changes the heading by at least this (not a full rotation).
+  static constexpr double kTurnMinNetDeg = 45.0;
+  /// One frame is scored per this much turning.
+  static constexpr double kTurnStepRad = 0.02;
+
  private:
   GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::span<const MapNode> nodes, const GlobalLocaliserConfig& config);
   std::size_t shift(const Pose2& T_odom_base) const noexcept;
@@ -166,6 +208,24 @@ class GlobalLocaliser {
   std::vector<Pose2> poses_;           // every map node's teach odometry pose
   std::vector<double> straight_m_;     // per hypothesis: straight route ahead of its node (room_m)
   std::vector<std::uint32_t> bend_;    // per hypothesis: the node where that straight route ends
+  std::vector<char> turning_;          // per map node: a turning node
+  std::size_t room_hyp_ = 0;           // the hypothesis that bounds the last decision's room_m
+  // The turn test.
+  struct Tested {
+    std::size_t hyp = 0;               // hypothesis index
+    std::size_t first = 0, after = 0;  // its last straight node and the first node after its turn
+    std::vector<double> rel_yaw;       // per node first..after: its route's turn from `first`
+    double sum = 0.0;                  // its frames' scores while turning
+  };
+  std::vector<Tested> tested_;
+  bool testing_ = false;
+  double test_yaw_ = 0.0;              // odometry heading at the last turned_rad()
+  double test_acc_ = 0.0;              // the turn since the test began (unwrapped)
+  double test_turn_ = 0.0;             // the signed turn
+  double test_last_ = -1.0;            // |turn| at the last scored frame
+  int test_frames_ = 0;
+  std::vector<std::int32_t> test_slot_;  // per tested hypothesis: its node's index in wanted_
+  std::size_t nearest_turn_node(const Tested& t, double turned) const noexcept;
   std::size_t route_nodes_ = 0;
   GlobalLocaliserConfig config_;
   std::vector<double> sum_;            // per hypothesis: the sum of its frames' scores

@@ -103,8 +103,10 @@ struct LocaliseSection {
   double start_radius_m = 3.0;      ///< at-start and near priors: hypotheses within this of the node, along the route (and in space on closed routes)
   double speed_mps = 0.15;          ///< creep speed (event methods)
   double min_creep_m = 0.3;         ///< creep at least this far before deciding (event methods)
-  double max_creep_m = 4.0;         ///< creep at most this far while the hypotheses do not separate, then refuse (event methods)
+  double max_creep_m = 15.0;        ///< creep at most this far while the hypotheses do not separate, then refuse (event methods)
   double step_m = 0.02;             ///< score one frame per this much creeping
+  bool turn_test = true;            ///< turn in place where a hypothesis in the running turns, to confirm or refute it (event methods)
+  double turn_radps = 0.3;          ///< turn rate of that test
   double margin = 0.02;             ///< the best hypothesis must beat every rival by this mean score
   double anywhere_margin = 0.04;    ///< ... by this with the whole route as hypotheses (more rivals: a higher best rival by chance)
   int exclusion_nodes = 3;          ///< hypotheses this close to the best along the route are not rivals

@@ -106,11 +106,14 @@ class RepeatObserver {
   std::optional<StartCheck> start_check_;
 };
 
+/// The longest start-up localisation `l` allows: the longest creep and a turn test.
+double localise_budget_s(const LocaliseSection& l) noexcept;
 /// The default time budget of a repeat: three times the nominal drive and turn time of `laps`
-/// laps, plus a minute (or max_duration_s when it is set).
+/// laps, plus a minute and `localise_s` (localise_budget_s()), or max_duration_s when it is set.
 double repeat_budget_s(double max_duration_s, const sim::Route& route, double route_len_m, double speed_mps,
-                       std::uint32_t laps = 1);
+                       std::uint32_t laps = 1, double localise_s = 0.0);
 /// The same for a map without a route (taught on the robot): its length, and its turns at 0.5 rad/s.
-double repeat_budget_s(double max_duration_s, const TopometricMap& map, double speed_mps, std::uint32_t laps = 1);
+double repeat_budget_s(double max_duration_s, const TopometricMap& map, double speed_mps, std::uint32_t laps = 1,
+                       double localise_s = 0.0);
 
 }  // namespace evtr::app
