@@ -323,8 +323,8 @@ std::vector<MapNode> corner_route(std::size_t n) {
   return route;
 }
 
-// Creeps from node 22 to the corner at 27 with the frames as good against the truth as against
-// an alias 15 nodes on (on the leg after the turn), then turns in place as the pipeline does,
+// Creeps from node 20 to the corner at 27 with the frames almost as good against an alias 15
+// nodes on (on the leg after the turn) as against the truth, then turns in place as the pipeline does,
 // the turning frames scoring `turning_peak` against the node the truth's turn has reached.
 GlobalFix turn_test(double turning_peak, double* turn_rad = nullptr) {
   const auto route = corner_route(60);
@@ -334,15 +334,15 @@ GlobalFix turn_test(double turning_peak, double* turn_rad = nullptr) {
   GlobalFix f;
   Pose2 stop;
   for (int i = 0; i * 0.02 <= 1.5 + 1e-9; ++i) {  // as the pipeline creeps: until the room ends
-    stop = Pose2{0.2 * 22 + i * 0.02, 0.0, 0.0};
+    stop = Pose2{0.2 * 20 + i * 0.02, 0.0, 0.0};
     if (!g.wants(stop)) continue;
-    const auto at = 22 + static_cast<std::size_t>(std::llround(i * 0.02 / 0.2));
-    f = *g.add(stop, pick(g, stop, frame_at(60, at, 0.6, 0.2, 15, 0.6)));
+    const auto at = 20 + static_cast<std::size_t>(std::llround(i * 0.02 / 0.2));
+    f = *g.add(stop, pick(g, stop, frame_at(60, at, 0.6, 0.2, 15, 0.59)));
     if (f.crept_m >= 0.3 && f.room_m <= 0.0) break;
   }
   EXPECT_EQ(f.status, FixStatus::not_distinct);
   EXPECT_LE(f.room_m, 0.0);
-  EXPECT_NEAR(f.crept_m, 1.0, 0.03);  // at the turning node 27
+  EXPECT_NEAR(f.crept_m, 1.4, 0.03);  // at the turning node 27 (past kTurnMinCreepM: it stays in the running)
   EXPECT_EQ(f.room_node, 27u);
   auto turn = g.begin_turn_test(stop);
   EXPECT_TRUE(turn) << turn.error().message;
@@ -379,6 +379,23 @@ TEST(GlobalLocaliser, ATurnWhoseFramesDoNotMatchRefutesIt) {
   const GlobalFix f = turn_test(0.25);
   EXPECT_EQ(f.status, FixStatus::turn_refuted) << f.describe();
   EXPECT_NE(f.describe().find("deny it"), std::string::npos) << f.describe();
+}
+
+TEST(GlobalLocaliser, ALeaderAtItsCornerBeforeAMetreOfCreepIsOutAsBefore) {
+  // From node 25 the truth reaches its corner (27) after 0.3-0.4 m: too little evidence to turn
+  // for. It drops out as the robot creeps on straight, and the creep's room is the alias's.
+  auto g = GlobalLocaliser::make(nodes(60), corner_route(60), config());
+  ASSERT_TRUE(g);
+  GlobalFix f;
+  for (int i = 0; i * 0.02 <= 0.5 + 1e-9; ++i) {
+    const Pose2 pose{0.2 * 25 + i * 0.02, 0.0, 0.0};
+    if (!g->wants(pose)) continue;
+    const auto at = 25 + static_cast<std::size_t>(std::llround(i * 0.02 / 0.2));
+    f = *g->add(pose, pick(*g, pose, frame_at(60, at, 0.6, 0.2, 15, 0.59)));
+  }
+  EXPECT_GT(f.room_m, 0.0);
+  EXPECT_NE(f.room_node, 27u);
+  EXPECT_FALSE(g->begin_turn_test(Pose2{0.2 * 25 + 0.5, 0.0, 0.0}));
 }
 
 TEST(GlobalLocaliser, NoTurnTestWhileTheCreepHasRoom) {

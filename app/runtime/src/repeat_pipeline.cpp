@@ -389,13 +389,16 @@ void RepeatPipeline::refuse(const GlobalFix& f, double crept, bool no_room) {
   else (void)mission_.handle(MissionEvent::not_localised);
 }
 
+VelocityCommand RepeatPipeline::turn_test_command() const {
+  return VelocityCommand{0.0, std::copysign(localise_.turn_radps, global_.turn_rad())};
+}
+
 VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, double dt_s) {
   if (localising() && refused_) return {};  // refused, waiting for the operator (wait_on_refusal)
   if (localising()) {
     const double crept = crept_m(o.T_odom_base);
     if (global_.turn_testing()) {
-      if (std::abs(global_.turned_rad(o.T_odom_base)) < std::abs(turn_test_rad_))
-        return VelocityCommand{0.0, std::copysign(localise_.turn_radps, turn_test_rad_)};
+      if (std::abs(global_.track_turn(o.T_odom_base)) < std::abs(global_.turn_rad())) return turn_test_command();
       const GlobalFix f = global_.finish_turn_test();
       if (f.status == FixStatus::localised) {
         if (!relocalising_) start_fix_ = f;
@@ -410,10 +413,9 @@ VelocityCommand RepeatPipeline::command(const OdometrySample& o, TimeUs t_us, do
     const bool no_room = creeps_ && f.frames > 0 && f.crept_m >= global_.config().min_creep_m && f.room_m <= 0.0;
     if (no_room && localise_.turn_test && !turn_tested_ && crept <= localise_.max_creep_m) {
       // Turn in place as the route of the hypothesis that stopped the creep does: its frames decide.
-      if (auto turn = global_.begin_turn_test(o.T_odom_base); turn) {
+      if (global_.begin_turn_test(o.T_odom_base)) {
         turn_tested_ = true;
-        turn_test_rad_ = *turn;
-        return VelocityCommand{0.0, std::copysign(localise_.turn_radps, turn_test_rad_)};
+        return turn_test_command();
       }
     }
     const bool give_up =

@@ -253,9 +253,7 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   for (std::size_t i = 0; i < h; ++i) {
     const std::size_t at = std::min(node_after(i, n_crept), route_nodes_ - 1);
     const double route_turn = wrap_angle(poses_[at].yaw_rad - poses_[hypotheses_[i]].yaw_rad);
-    // At the first node of its turn (its bend) a hypothesis puts the robot at the corner, about to
-    // turn: still in the running, so that it bounds the room and the turn test can try it.
-    ok_[i] = at == bend_[i] || std::abs(wrap_angle(route_turn - odom_turn)) <= kTurnMismatchDeg * std::numbers::pi / 180.0 ? 1 : 0;
+    ok_[i] = std::abs(wrap_angle(route_turn - odom_turn)) <= kTurnMismatchDeg * std::numbers::pi / 180.0 ? 1 : 0;
     consistent += static_cast<std::size_t>(ok_[i]);
   }
   if (consistent == 0) std::fill(ok_.begin(), ok_.end(), char{1});
@@ -263,6 +261,15 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   while (!ok_[best]) ++best;
   for (std::size_t i = best + 1; i < h; ++i)
     if (ok_[i] && sum_[i] > sum_[best]) best = i;
+  // A hypothesis at the first node of its turn (its bend) puts the robot at the corner, about to
+  // turn. When it leads after kTurnMinCreepM of creeping it stays in the running, so that it
+  // bounds the room and the turn test tries it; otherwise it is out like any other turn.
+  if (crept >= kTurnMinCreepM) {
+    std::size_t corner = h;
+    for (std::size_t i = 0; i < h; ++i)
+      if (!ok_[i] && node_after(i, n_crept) == bend_[i] && sum_[i] > sum_[best] && (corner == h || sum_[i] > sum_[corner])) corner = i;
+    if (corner != h) ok_[corner] = 1, best = corner;
+  }
   double second = -1e9;
   std::size_t second_at = best;
   for (std::size_t i = 0; i < h; ++i)
@@ -385,7 +392,7 @@ Result<double> GlobalLocaliser::begin_turn_test(const Pose2& T_odom_base) {
   return turn;
 }
 
-double GlobalLocaliser::turned_rad(const Pose2& T_odom_base) noexcept {
+double GlobalLocaliser::track_turn(const Pose2& T_odom_base) noexcept {
   if (!testing_) return 0.0;
   test_acc_ += wrap_angle(T_odom_base.yaw_rad - test_yaw_);
   test_yaw_ = T_odom_base.yaw_rad;
@@ -393,7 +400,7 @@ double GlobalLocaliser::turned_rad(const Pose2& T_odom_base) noexcept {
 }
 
 bool GlobalLocaliser::turn_wants(const Pose2& T_odom_base) noexcept {
-  return testing_ && (test_frames_ == 0 || std::abs(turned_rad(T_odom_base)) - test_last_ >= kTurnStepRad);
+  return testing_ && (test_frames_ == 0 || std::abs(track_turn(T_odom_base)) - test_last_ >= kTurnStepRad);
 }
 
 std::size_t GlobalLocaliser::nearest_turn_node(const Tested& t, double turned) const noexcept {
@@ -404,7 +411,7 @@ std::size_t GlobalLocaliser::nearest_turn_node(const Tested& t, double turned) c
 }
 
 std::span<const std::uint32_t> GlobalLocaliser::turn_nodes_for(const Pose2& T_odom_base) {
-  const double turned = turned_rad(T_odom_base);
+  const double turned = track_turn(T_odom_base);
   wanted_.clear();
   for (const Tested& t : tested_) {
     const std::size_t at = nearest_turn_node(t, turned);
@@ -427,7 +434,7 @@ Result<void> GlobalLocaliser::add_turn(const Pose2& T_odom_base, std::span<const
   prepared_ = false;
   for (std::size_t i = 0; i < tested_.size(); ++i) tested_[i].sum += matches[static_cast<std::size_t>(test_slot_[i])].score;
   ++test_frames_;
-  test_last_ = std::abs(turned_rad(T_odom_base));
+  test_last_ = std::abs(track_turn(T_odom_base));
   return {};
 }
 

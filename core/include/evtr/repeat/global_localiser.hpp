@@ -169,8 +169,11 @@ class GlobalLocaliser {
   Result<double> begin_turn_test(const Pose2& T_odom_base);
   /// True while a turn test runs.
   bool turn_testing() const noexcept { return testing_; }
-  /// How far the robot has turned since the test began (radians, signed as the turn).
-  double turned_rad(const Pose2& T_odom_base) noexcept;
+  /// During a test: the signed angle it turns by (begin_turn_test()'s value; 0 outside a test).
+  double turn_rad() const noexcept { return testing_ ? test_turn_ : 0.0; }
+  /// During a test: follows the odometry heading to `T_odom_base` and returns how far the robot
+  /// has turned since the test began (radians, signed as the turn; 0 outside a test).
+  double track_turn(const Pose2& T_odom_base) noexcept;
   /// During a test: true when a frame at `T_odom_base` should be scored (one per kTurnStepRad).
   bool turn_wants(const Pose2& T_odom_base) noexcept;
   /// During a test: the nodes a frame at `T_odom_base` must be matched against (each tested
@@ -183,6 +186,8 @@ class GlobalLocaliser {
   /// mean before and min_score, and its whole mean beats the other tested hypotheses that are
   /// its rivals by the margin; turn_refuted when its frames denied the turn; not_distinct otherwise.
   GlobalFix finish_turn_test();
+  /// A leader at its corner stays in the running (and can be tested) after this much creeping.
+  static constexpr double kTurnMinCreepM = 1.0;
   /// A test's frames while turning must score this fraction of the hypothesis's mean before.
   static constexpr double kTurnPassFraction = 0.8;
   /// Hypotheses whose turn begins within this of where the robot stopped are tested too.
@@ -219,7 +224,7 @@ class GlobalLocaliser {
   };
   std::vector<Tested> tested_;
   bool testing_ = false;
-  double test_yaw_ = 0.0;              // odometry heading at the last turned_rad()
+  double test_yaw_ = 0.0;              // odometry heading at the last track_turn()
   double test_acc_ = 0.0;              // the turn since the test began (unwrapped)
   double test_turn_ = 0.0;             // the signed turn
   double test_last_ = -1.0;            // |turn| at the last scored frame

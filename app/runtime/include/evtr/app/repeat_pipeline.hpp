@@ -167,6 +167,8 @@ class RepeatPipeline {
   Result<void> begin_localising(std::vector<std::uint32_t> hypotheses, const Pose2& T_odom_base, TimeUs t_us);
   // Gives up localising with `f` (the decision that did not start) after creeping `crept` m.
   void refuse(const GlobalFix& f, double crept, bool no_room);
+  // Turning in place the way the running turn test turns, at localise.turn_radps.
+  VelocityCommand turn_test_command() const;
   Result<void> start_at(std::size_t node, const Pose2& T_odom_base, TimeUs t_us);
   void follow_localiser();
   void track_laps();
@@ -197,7 +199,6 @@ class RepeatPipeline {
   bool refused_ = false;
   bool relocalising_ = false;
   bool turn_tested_ = false;       // this localisation has run its turn test
-  double turn_test_rad_ = 0.0;     // the turn of the running test (signed)
   std::optional<GlobalFix> start_fix_;
   std::string reason_;
   std::string localisation_;
