@@ -567,7 +567,12 @@ Result<SimRepeatResult> LiveRepeat::run(const RunProgress& progress) {
         ended = true;
       }
       if (!ended) {
+        const bool was_repeating = m.pipe.repeating();
         cmd = m.pipe.command(*odom, t, dt_s);
+        if (!was_repeating && m.pipe.repeating()) {  // a turn test started the repeat, not a frame
+          m.observer.on_localised();
+          m.last_match_us.store(t);
+        }
         if (m.pipe.refused() && m.pipe.state() == MissionState::idle) {
           m.observer.end({.not_localised = true});
           m.res.detail = m.pipe.reason();

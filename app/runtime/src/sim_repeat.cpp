@@ -370,7 +370,10 @@ Result<SimRepeatResult> sim_repeat(const SimMap& m, const Config& effective, con
     if (observer.step({sim.now_us(), o, sim.truth(), sim.collided(), sim.collision_us(), cmd}, pipe, recorder, res)) break;
 
     // The command for the next period.
+    const bool was_repeating = pipe.repeating();
     cmd = pipe.command(o, sim.now_us(), dt_s);
+    // A turn test starts the repeat in command(), not with a frame: the start is checked the same.
+    if (!was_repeating && pipe.repeating()) observer.on_localised();
     if (pipe.refused()) {
       observer.end({.not_localised = true});
       res.detail = pipe.reason();
