@@ -147,7 +147,7 @@ void RepeatObserver::summarise(SimRepeatResult& res) const {
 }
 
 double localise_budget_s(const LocaliseSection& l) noexcept {
-  // The longest creep, a turn test (at most a full turn) and the turn back to decide after it.
+  // The longest creep and a turn test (at most a full turn).
   return (l.speed_mps > 0.0 ? l.max_creep_m / l.speed_mps : 0.0) + (l.turn_test ? 2.0 * std::numbers::pi / l.turn_radps : 0.0);
 }
 

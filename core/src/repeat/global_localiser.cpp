@@ -213,19 +213,28 @@ bool GlobalLocaliser::rivals(std::size_t a, std::size_t b, std::size_t n) const 
   return (pa.t() - pb.t()).norm() > config_.rival_distance_m || heading_deg > config_.rival_heading_deg;
 }
 
+// The nodes to match: `wanted` gets the distinct node_of(i) below `limit` for i in [0, slots.size()),
+// in route order, and slots[i] the index of node_of(i) in it (-1 at or past `limit`). `seen` is
+// per-node scratch, left clear.
+template <class NodeOf>
+static void gather_nodes(NodeOf node_of, std::size_t limit, std::vector<std::uint32_t>& wanted, std::vector<char>& seen,
+                         std::vector<std::int32_t>& slots) {
+  wanted.clear();
+  for (std::size_t i = 0; i < slots.size(); ++i) {
+    const std::size_t at = node_of(i);
+    if (at < limit && !seen[at]) seen[at] = 1, wanted.push_back(static_cast<std::uint32_t>(at));
+  }
+  std::sort(wanted.begin(), wanted.end());
+  for (std::uint32_t w : wanted) seen[w] = 0;
+  for (std::size_t i = 0; i < slots.size(); ++i) {
+    const std::size_t at = node_of(i);
+    slots[i] = at < limit ? static_cast<std::int32_t>(std::lower_bound(wanted.begin(), wanted.end(), at) - wanted.begin()) : -1;
+  }
+}
+
 std::span<const std::uint32_t> GlobalLocaliser::nodes_for(const Pose2& T_odom_base) {
   const std::size_t n = frames_ == 0 ? 0 : shift(T_odom_base);
-  wanted_.clear();
-  for (std::size_t i = 0; i < hypotheses_.size(); ++i) {
-    const std::size_t at = node_after(i, n);
-    if (at < route_nodes_ && !seen_[at]) seen_[at] = 1, wanted_.push_back(static_cast<std::uint32_t>(at));
-  }
-  std::sort(wanted_.begin(), wanted_.end());
-  for (std::uint32_t w : wanted_) seen_[w] = 0;
-  for (std::size_t i = 0; i < hypotheses_.size(); ++i) {
-    const std::size_t at = node_after(i, n);
-    slot_[i] = at < route_nodes_ ? static_cast<std::int32_t>(std::lower_bound(wanted_.begin(), wanted_.end(), at) - wanted_.begin()) : -1;
-  }
+  gather_nodes([&](std::size_t i) { return node_after(i, n); }, route_nodes_, wanted_, seen_, slot_);
   wanted_shift_ = n;
   prepared_ = true;
   return wanted_;
@@ -412,16 +421,7 @@ std::size_t GlobalLocaliser::nearest_turn_node(const Tested& t, double turned) c
 
 std::span<const std::uint32_t> GlobalLocaliser::turn_nodes_for(const Pose2& T_odom_base) {
   const double turned = track_turn(T_odom_base);
-  wanted_.clear();
-  for (const Tested& t : tested_) {
-    const std::size_t at = nearest_turn_node(t, turned);
-    if (!seen_[at]) seen_[at] = 1, wanted_.push_back(static_cast<std::uint32_t>(at));
-  }
-  std::sort(wanted_.begin(), wanted_.end());
-  for (std::uint32_t w : wanted_) seen_[w] = 0;
-  for (std::size_t i = 0; i < tested_.size(); ++i)
-    test_slot_[i] = static_cast<std::int32_t>(
-        std::lower_bound(wanted_.begin(), wanted_.end(), static_cast<std::uint32_t>(nearest_turn_node(tested_[i], turned))) - wanted_.begin());
+  gather_nodes([&](std::size_t i) { return nearest_turn_node(tested_[i], turned); }, route_nodes_, wanted_, seen_, test_slot_);
   prepared_ = true;
   return wanted_;
 }
