@@ -96,7 +96,8 @@ std::string GlobalFix::describe() const {
     case FixStatus::creeping: return s + "still creeping";
     case FixStatus::below_min_score: return s + fmt::format("below global_min_score {:.2f}", min_score);
     case FixStatus::not_distinct: return s + fmt::format("not distinct (margin {:.3f} < {:.3f})", margin, margin_needed);
-    case FixStatus::end_of_route: return s + "that is the end of the route: nothing to repeat";
+    case FixStatus::end_of_route:
+      return s + fmt::format("that is within {:.0f} m of the end of the route: nothing to repeat", GlobalLocaliser::kEndOfRouteM);
     case FixStatus::localised: return s + "started";
     case FixStatus::turn_refuted:
       return s + fmt::format("the frames while turning deny it (below {:.0f} % of its mean before, or below global_min_score {:.2f})",
@@ -134,6 +135,12 @@ GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::spa
   poses_.reserve(nodes.size());
   turning_.reserve(nodes.size());
   for (const MapNode& m : nodes) poses_.push_back(m.T_odom_base), turning_.push_back(m.kind == NodeKind::turning ? 1 : 0);
+  to_end_m_.assign(nodes.size(), kMaxRoomM);
+  if (!config_.circular && !nodes.empty()) {
+    to_end_m_.back() = 0.0;
+    for (std::size_t i = nodes.size() - 1; i-- > 0;)
+      to_end_m_[i] = std::min(kMaxRoomM, to_end_m_[i + 1] + (poses_[i + 1].t() - poses_[i].t()).norm());
+  }
   // The straight route ahead of each hypothesis's node: up to the first turning node, the
   // first node j whose chord from the hypothesis's node passes more than kStraightLateralM from
   // the route's node half way (the map's odometry drifts, so a straight hallway is a gentle arc
@@ -328,7 +335,7 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   if (crept < config_.min_creep_m) f.status = FixStatus::creeping;
   else if (best_mean < config_.min_score) f.status = FixStatus::below_min_score;
   else if (margin < config_.margin) f.status = FixStatus::not_distinct;
-  else if (f.node + 1 >= route_nodes_ && !config_.circular) f.status = FixStatus::end_of_route;
+  else if (to_end_m_[f.node] < kEndOfRouteM) f.status = FixStatus::end_of_route;
   else f.status = FixStatus::localised;
   last_ = f;
   return f;

@@ -75,12 +75,12 @@ enum class FixStatus : std::uint8_t {
   creeping,         ///< not crept min_creep_m yet
   below_min_score,  ///< the best hypothesis is below min_score
   not_distinct,     ///< the best does not beat its rivals by the margin
-  end_of_route,     ///< the best is the last node of an open route: nothing to repeat
+  end_of_route,     ///< the best is within GlobalLocaliser::kEndOfRouteM of an open route's end: nothing to repeat
   localised,        ///< the robot is at `node`
   turn_refuted,     ///< the robot turned in place where the best's route turns, and the frames denied it
 };
 
-/// "creeping", "below_min_score", "not_distinct", "end_of_route", "localised".
+/// "creeping", "below_min_score", "not_distinct", "end_of_route", "localised", "turn_refuted".
 std::string_view to_string(FixStatus status) noexcept;
 
 /// What global localisation concluded from the frames so far (a value: copy it freely).
@@ -115,7 +115,7 @@ struct GlobalFix {
 
   /// "best node 12 (mean score 0.612 over 16 frames), runner-up node 40 (0.544): " and the
   /// status: "still creeping", "below global_min_score 0.30", "not distinct (margin 0.015 <
-  /// 0.020)", "that is the end of the route: nothing to repeat", or "started".
+  /// 0.020)", "that is within 1 m of the end of the route: nothing to repeat", or "started".
   std::string describe() const;
   /// The best hypotheses as "node 12 (0.612), node 40 (0.544), ...".
   std::string describe_top() const;
@@ -129,6 +129,11 @@ class GlobalLocaliser {
   static constexpr double kStraightLateralM = 0.3;
   /// room_m is not measured beyond this.
   static constexpr double kMaxRoomM = 100.0;
+  /// A best hypothesis this close to an open route's end (along it) does not start: there is
+  /// nothing to repeat, and the teach's last frames, taken as it slowed to a stop, look like the
+  /// creep's slow frames anywhere (outdoor-2: two random starts 43 m away started at nodes 1136
+  /// and 1138 of 1140 with margins 0.04-0.05).
+  static constexpr double kEndOfRouteM = 1.0;
   /// A hypothesis whose route turned more than this differently from the odometry over the
   /// creep (an in-place turn of the teach where the robot crept straight) is out of the running:
   /// neither best, rival, listed, nor bounding room_m. Below the teach's Delta_alpha (15 deg).
@@ -214,6 +219,7 @@ class GlobalLocaliser {
   std::vector<double> straight_m_;     // per hypothesis: straight route ahead of its node (room_m)
   std::vector<std::uint32_t> bend_;    // per hypothesis: the node where that straight route ends
   std::vector<char> turning_;          // per map node: a turning node
+  std::vector<double> to_end_m_;       // per map node: route to the last node of an open route (kMaxRoomM on a circular one)
   std::size_t room_hyp_ = 0;           // the hypothesis that bounds the last decision's room_m
   // The turn test.
   struct Tested {
