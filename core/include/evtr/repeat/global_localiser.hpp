@@ -131,8 +131,8 @@ class GlobalLocaliser {
   static constexpr double kMaxRoomM = 100.0;
   /// A best hypothesis this close to an open route's end (along it) does not start: there is
   /// nothing to repeat, and the teach's last frames, taken as it slowed to a stop, look like the
-  /// creep's slow frames anywhere (outdoor-2: two random starts 43 m away started at nodes 1136
-  /// and 1138 of 1140 with margins 0.04-0.05).
+  /// creep's slow frames anywhere (outdoor-2: a random start 43.8 m away started at node 1138
+  /// of 1140 after 0.3 m, margin 0.050).
   static constexpr double kEndOfRouteM = 1.0;
   /// A hypothesis whose route turned more than this differently from the odometry over the
   /// creep (an in-place turn of the teach where the robot crept straight) is out of the running:
