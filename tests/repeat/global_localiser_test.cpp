@@ -147,19 +147,25 @@ TEST(GlobalLocaliser, RefusesTheEndOfAnOpenRoute) {
   EXPECT_EQ(f.node, 19u);
 }
 
-TEST(GlobalLocaliser, RefusesABestWithinAMetreOfAnOpenRoutesEnd) {
+TEST(GlobalLocaliser, AWholeRouteSearchRefusesABestWithinAMetreOfAnOpenRoutesEnd) {
+  GlobalLocaliserConfig e = config();
+  e.end_of_route_m = GlobalLocaliser::kEndOfRouteM;
   // From node 40 of 50, 0.3 m of creeping puts the robot at node 41 or 42: 1.4 m or more from the last node.
-  auto far = GlobalLocaliser::make(nodes(50), line(50), config());
+  auto far = GlobalLocaliser::make(nodes(50), line(50), e);
   ASSERT_TRUE(far);
   EXPECT_EQ(creep(*far, 50, 40, 0.4, 0.7, 0.1).status, FixStatus::localised);
   // From node 44: node 45 or 46, within 1 m of it.
-  auto g = GlobalLocaliser::make(nodes(50), line(50), config());
+  auto g = GlobalLocaliser::make(nodes(50), line(50), e);
   ASSERT_TRUE(g);
   const GlobalFix f = creep(*g, 50, 44, 0.4, 0.7, 0.1);
   EXPECT_EQ(f.status, FixStatus::end_of_route);
-  EXPECT_NE(f.describe().find("within 1 m of the end of the route"), std::string::npos) << f.describe();
+  EXPECT_NE(f.describe().find("the end of the route"), std::string::npos) << f.describe();
+  // Without it (a start prior the operator gave) only the last node is the end: a short route starts.
+  auto local = GlobalLocaliser::make(nodes(50), line(50), config());
+  ASSERT_TRUE(local);
+  EXPECT_EQ(creep(*local, 50, 44, 0.4, 0.7, 0.1).status, FixStatus::localised);
   // A closed route has no end.
-  GlobalLocaliserConfig c = config();
+  GlobalLocaliserConfig c = e;
   c.circular = true;
   auto loop = GlobalLocaliser::make(nodes(50), line(50), c);
   ASSERT_TRUE(loop);

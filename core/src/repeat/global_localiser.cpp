@@ -19,6 +19,7 @@ Result<void> validate(const GlobalLocaliserConfig& c) {
   if (c.exclusion_nodes < 0 || c.exclusion_nodes > 1000) return bad("exclusion_nodes", "must be 0..1000");
   if (!(c.rival_distance_m >= 0.0 && c.rival_distance_m <= 100.0)) return bad("rival_distance_m", "must be in [0, 100]");
   if (!(c.rival_heading_deg >= 0.0 && c.rival_heading_deg <= 180.0)) return bad("rival_heading_deg", "must be in [0, 180]");
+  if (!(c.end_of_route_m >= 0.0 && c.end_of_route_m <= 100.0)) return bad("end_of_route_m", "must be in [0, 100]");
   return {};
 }
 
@@ -96,8 +97,7 @@ std::string GlobalFix::describe() const {
     case FixStatus::creeping: return s + "still creeping";
     case FixStatus::below_min_score: return s + fmt::format("below global_min_score {:.2f}", min_score);
     case FixStatus::not_distinct: return s + fmt::format("not distinct (margin {:.3f} < {:.3f})", margin, margin_needed);
-    case FixStatus::end_of_route:
-      return s + fmt::format("that is within {:.0f} m of the end of the route: nothing to repeat", GlobalLocaliser::kEndOfRouteM);
+    case FixStatus::end_of_route: return s + "that is the end of the route: nothing to repeat";
     case FixStatus::localised: return s + "started";
     case FixStatus::turn_refuted:
       return s + fmt::format("the frames while turning deny it (below {:.0f} % of its mean before, or below global_min_score {:.2f})",
@@ -335,7 +335,8 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   if (crept < config_.min_creep_m) f.status = FixStatus::creeping;
   else if (best_mean < config_.min_score) f.status = FixStatus::below_min_score;
   else if (margin < config_.margin) f.status = FixStatus::not_distinct;
-  else if (to_end_m_[f.node] < kEndOfRouteM) f.status = FixStatus::end_of_route;
+  else if ((f.node + 1 >= route_nodes_ && !config_.circular) || to_end_m_[f.node] < config_.end_of_route_m)
+    f.status = FixStatus::end_of_route;
   else f.status = FixStatus::localised;
   last_ = f;
   return f;

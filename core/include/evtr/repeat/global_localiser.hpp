@@ -39,6 +39,10 @@ struct GlobalLocaliserConfig {
   double rival_distance_m = 1.0;   ///< ... nor those whose node is this close in space,
   double rival_heading_deg = 45.0; ///< ... heading within this of the best's
   bool circular = false;           ///< the route closes: the last node is followed by node 0
+  /// A best this close to an open route's end (along it) does not start (the last node never
+  /// does): GlobalLocaliser::kEndOfRouteM for a whole-route search, 0 where the operator says
+  /// where the robot is (a short taught route must still start).
+  double end_of_route_m = 0.0;
 };
 
 /// Checks ranges; the message is "<field>: <why>".
@@ -75,7 +79,7 @@ enum class FixStatus : std::uint8_t {
   creeping,         ///< not crept min_creep_m yet
   below_min_score,  ///< the best hypothesis is below min_score
   not_distinct,     ///< the best does not beat its rivals by the margin
-  end_of_route,     ///< the best is within GlobalLocaliser::kEndOfRouteM of an open route's end: nothing to repeat
+  end_of_route,     ///< the best is an open route's last node, or within end_of_route_m of it: nothing to repeat
   localised,        ///< the robot is at `node`
   turn_refuted,     ///< the robot turned in place where the best's route turns, and the frames denied it
 };
@@ -115,7 +119,7 @@ struct GlobalFix {
 
   /// "best node 12 (mean score 0.612 over 16 frames), runner-up node 40 (0.544): " and the
   /// status: "still creeping", "below global_min_score 0.30", "not distinct (margin 0.015 <
-  /// 0.020)", "that is within 1 m of the end of the route: nothing to repeat", or "started".
+  /// 0.020)", "that is the end of the route: nothing to repeat", or "started".
   std::string describe() const;
   /// The best hypotheses as "node 12 (0.612), node 40 (0.544), ...".
   std::string describe_top() const;
@@ -129,10 +133,9 @@ class GlobalLocaliser {
   static constexpr double kStraightLateralM = 0.3;
   /// room_m is not measured beyond this.
   static constexpr double kMaxRoomM = 100.0;
-  /// A best hypothesis this close to an open route's end (along it) does not start: there is
-  /// nothing to repeat, and the teach's last frames, taken as it slowed to a stop, look like the
-  /// creep's slow frames anywhere (outdoor-2: a random start 43.8 m away started at node 1138
-  /// of 1140 after 0.3 m, margin 0.050).
+  /// A whole-route search's end_of_route_m: the teach's last frames, taken as it slowed to a
+  /// stop, look like the creep's slow frames anywhere (outdoor-2: a random start 43.8 m away
+  /// started at node 1138 of 1140 after 0.3 m, margin 0.050).
   static constexpr double kEndOfRouteM = 1.0;
   /// A hypothesis whose route turned more than this differently from the odometry over the
   /// creep (an in-place turn of the teach where the robot crept straight) is out of the running:
