@@ -231,6 +231,11 @@ TEST(GlobalLocaliser, BadInputsAreErrors) {
   c = config();
   c.margin = -0.1;
   EXPECT_FALSE(GlobalLocaliser::make(nodes(5), line(5), c));
+  c = config();
+  c.end_of_route_m = -1.0;
+  auto end = GlobalLocaliser::make(nodes(5), line(5), c);
+  ASSERT_FALSE(end);
+  EXPECT_NE(end.error().message.find("end_of_route_m"), std::string::npos);
   auto g = GlobalLocaliser::make(nodes(5), line(5), config());
   ASSERT_TRUE(g);
   auto unprepared = g->add({0.0, 0.0, 0.0}, frame_at(5, 0, 0.5, 0.1));
