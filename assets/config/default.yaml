@@ -67,7 +67,9 @@ localise:
   turn_test: true  # where the creep must stop at an in-place turn of a hypothesis still in the running, turn in place as it does and let the frames confirm or refute it (event methods)
   turn_radps: 0.3  # turn rate of that test, rad/s
   margin: 0.02  # the best hypothesis must beat every rival by this mean score (at-start, near, relocalising)
-  anywhere_margin: 0.04  # ... by this when it starts anywhere (the whole route: more rivals, a higher best rival by chance)
+  anywhere_margin: 0.04  # ... by this when it starts anywhere, until it has crept anywhere_margin_m (the whole route: more rivals, a high one by chance over few frames)
+  anywhere_margin_m: 1  # see anywhere_margin, m
+  anywhere_late_margin: 0.025  # ... and by this after that (the rivals left are the route's look-alikes: docs/results.md)
   exclusion_nodes: 3  # hypotheses this close to the best along the route are not its rivals, nodes
   rival_distance_m: 1  # nor are those that put the robot this close to the best's place, m ...
   rival_heading_deg: 45  # ... heading within this of it, degrees

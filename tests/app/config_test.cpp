@@ -65,7 +65,8 @@ TEST(Config, BadEnumListsChoices) {
 
 TEST(Config, OutOfRangeValues) {
   for (const char* text : {"frames:\n  binning: 0\n", "frames:\n  stride_events: 200000\n", "match:\n  compress: 0\n",
-                           "match:\n  fov_deg: -3\n", "log_level: loud\n", "events:\n  chunk_bytes: -1\n"}) {
+                           "match:\n  fov_deg: -3\n", "log_level: loud\n", "events:\n  chunk_bytes: -1\n",
+                           "localise:\n  anywhere_late_margin: 2\n", "localise:\n  anywhere_margin_m: -1\n"}) {
     auto c = parse_config(text, "c.yaml");
     EXPECT_FALSE(c) << text;
   }

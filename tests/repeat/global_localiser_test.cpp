@@ -123,6 +123,38 @@ TEST(GlobalLocaliser, RefusesAnAliasThatScoresAsWell) {
   EXPECT_EQ(creep(*h, 60, 3, 2.0, 0.6, 0.2, 24, 0.5).status, FixStatus::localised);
 }
 
+TEST(GlobalLocaliser, AnEarlyMarginHoldsUntilTheEarlyCreepThenTheMargin) {
+  // An alias 24 nodes on scores 0.03 below the truth on every frame: enough for a margin of
+  // 0.025, not for an early margin of 0.04, which holds over the first metre.
+  GlobalLocaliserConfig c = config();
+  c.margin = 0.025;
+  c.early_margin = 0.04;
+  c.early_creep_m = 1.0;
+  auto g = GlobalLocaliser::make(nodes(80), line(80), c);
+  ASSERT_TRUE(g);
+  EXPECT_NEAR(g->margin_at(0.99), 0.04, 1e-12);
+  EXPECT_NEAR(g->margin_at(1.0), 0.025, 1e-12);
+  EXPECT_NEAR(g->last().margin_needed, 0.04, 1e-12);
+  const GlobalFix early = creep(*g, 80, 3, 0.98, 0.6, 0.2, 24, 0.57);
+  EXPECT_EQ(early.status, FixStatus::not_distinct) << early.describe();
+  EXPECT_NEAR(early.margin_needed, 0.04, 1e-12);
+  EXPECT_NE(early.describe().find("< 0.040"), std::string::npos) << early.describe();
+  g->reset();
+  const GlobalFix f = creep(*g, 80, 3, 2.0, 0.6, 0.2, 24, 0.57);
+  EXPECT_EQ(f.status, FixStatus::localised) << f.describe();
+  EXPECT_GE(f.crept_m, 1.0 - 1e-9);
+  EXPECT_LT(f.crept_m, 1.04);
+  EXPECT_NEAR(f.margin_needed, 0.025, 1e-12);
+  EXPECT_EQ(f.node, 3u + static_cast<std::size_t>(std::llround(f.crept_m / 0.2)));
+  // Without an early phase the same frames start at the minimum creep.
+  c.early_creep_m = 0.0;
+  auto h = GlobalLocaliser::make(nodes(80), line(80), c);
+  ASSERT_TRUE(h);
+  const GlobalFix at_once = creep(*h, 80, 3, 2.0, 0.6, 0.2, 24, 0.57);
+  EXPECT_EQ(at_once.status, FixStatus::localised);
+  EXPECT_LT(at_once.crept_m, 0.34);
+}
+
 TEST(GlobalLocaliser, NeighboursAreNotRivals) {
   // The frame scores almost as well against the next nodes (it is between them): no refusal.
   auto g = GlobalLocaliser::make(nodes(40), line(40), config());
@@ -236,6 +268,16 @@ TEST(GlobalLocaliser, BadInputsAreErrors) {
   auto end = GlobalLocaliser::make(nodes(5), line(5), c);
   ASSERT_FALSE(end);
   EXPECT_NE(end.error().message.find("end_of_route_m"), std::string::npos);
+  c = config();
+  c.early_margin = 1.5;
+  auto early = GlobalLocaliser::make(nodes(5), line(5), c);
+  ASSERT_FALSE(early);
+  EXPECT_NE(early.error().message.find("early_margin"), std::string::npos);
+  c = config();
+  c.early_creep_m = -0.5;
+  auto early_m = GlobalLocaliser::make(nodes(5), line(5), c);
+  ASSERT_FALSE(early_m);
+  EXPECT_NE(early_m.error().message.find("early_creep_m"), std::string::npos);
   auto g = GlobalLocaliser::make(nodes(5), line(5), config());
   ASSERT_TRUE(g);
   auto unprepared = g->add({0.0, 0.0, 0.0}, frame_at(5, 0, 0.5, 0.1));

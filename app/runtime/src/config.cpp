@@ -265,7 +265,9 @@ void visit(LocaliseSection& c, V& v) {
   v.field("turn_test", c.turn_test, "where the creep must stop at an in-place turn of a hypothesis still in the running, turn in place as it does and let the frames confirm or refute it (event methods)");
   v.field("turn_radps", c.turn_radps, "turn rate of that test, rad/s");
   v.field("margin", c.margin, "the best hypothesis must beat every rival by this mean score (at-start, near, relocalising)");
-  v.field("anywhere_margin", c.anywhere_margin, "... by this when it starts anywhere (the whole route: more rivals, a higher best rival by chance)");
+  v.field("anywhere_margin", c.anywhere_margin, "... by this when it starts anywhere, until it has crept anywhere_margin_m (the whole route: more rivals, a high one by chance over few frames)");
+  v.field("anywhere_margin_m", c.anywhere_margin_m, "see anywhere_margin, m");
+  v.field("anywhere_late_margin", c.anywhere_late_margin, "... and by this after that (the rivals left are the route's look-alikes: docs/results.md)");
   v.field("exclusion_nodes", c.exclusion_nodes, "hypotheses this close to the best along the route are not its rivals, nodes");
   v.field("rival_distance_m", c.rival_distance_m, "nor are those that put the robot this close to the best's place, m ...");
   v.field("rival_heading_deg", c.rival_heading_deg, "... heading within this of it, degrees");
@@ -507,6 +509,10 @@ Result<void> validate(const Config& c, const std::string& name) {
     return fail(ErrorCode::invalid_argument, fmt::format("{}: localise.{}", name, ok.error().message));
   if (!(c.localise.anywhere_margin >= 0.0 && c.localise.anywhere_margin <= 1.0))
     return bad("localise.anywhere_margin", "must be in [0, 1]");
+  if (!(c.localise.anywhere_late_margin >= 0.0 && c.localise.anywhere_late_margin <= 1.0))
+    return bad("localise.anywhere_late_margin", "must be in [0, 1]");
+  if (!(c.localise.anywhere_margin_m >= 0.0 && c.localise.anywhere_margin_m <= 100.0))
+    return bad("localise.anywhere_margin_m", "must be in [0, 100]");
   if (!(c.localise.start_radius_m >= 0.0 && c.localise.start_radius_m <= 1000.0))
     return bad("localise.start_radius_m", "must be in [0, 1000]");
   if (!(c.localise.speed_mps >= 0.0 && c.localise.speed_mps <= c.control.limits.v_max_mps))

@@ -16,6 +16,8 @@ Result<void> validate(const GlobalLocaliserConfig& c) {
   if (!(c.min_creep_m >= 0.0 && std::isfinite(c.min_creep_m))) return bad("min_creep_m", "must be >= 0");
   if (!(c.min_score >= 0.0 && c.min_score <= 1.0)) return bad("min_score", "must be in [0, 1]");
   if (!(c.margin >= 0.0 && c.margin <= 1.0)) return bad("margin", "must be in [0, 1]");
+  if (!(c.early_margin >= 0.0 && c.early_margin <= 1.0)) return bad("early_margin", "must be in [0, 1]");
+  if (!(c.early_creep_m >= 0.0 && c.early_creep_m <= 100.0)) return bad("early_creep_m", "must be in [0, 100]");
   if (c.exclusion_nodes < 0 || c.exclusion_nodes > 1000) return bad("exclusion_nodes", "must be 0..1000");
   if (!(c.rival_distance_m >= 0.0 && c.rival_distance_m <= 100.0)) return bad("rival_distance_m", "must be in [0, 100]");
   if (!(c.rival_heading_deg >= 0.0 && c.rival_heading_deg <= 180.0)) return bad("rival_heading_deg", "must be in [0, 180]");
@@ -171,7 +173,7 @@ GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::spa
   }
   wanted_.reserve(hypotheses_.size());
   last_.min_score = config_.min_score;
-  last_.margin_needed = config_.margin;
+  last_.margin_needed = margin_at(0.0);
   last_.hypotheses = hypotheses_.size();
 }
 
@@ -184,7 +186,7 @@ void GlobalLocaliser::reset() noexcept {
   tested_.clear();
   last_ = GlobalFix{};
   last_.min_score = config_.min_score;
-  last_.margin_needed = config_.margin;
+  last_.margin_needed = margin_at(0.0);
   last_.hypotheses = hypotheses_.size();
 }
 
@@ -306,13 +308,14 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   f.frames = frames_;
   f.crept_m = crept;
   f.min_score = config_.min_score;
-  f.margin_needed = config_.margin;
+  const double needed = margin_at(crept);
+  f.margin_needed = needed;
   f.hypotheses = h;
   // Room to creep on: the least straight route ahead among the hypotheses still in the running
   // (within half the margin of the best: those that could yet lead).
   f.room_m = kMaxRoomM;
   f.room_node = now(best);
-  const double plausible = sum_[best] - 0.5 * config_.margin * frames;
+  const double plausible = sum_[best] - 0.5 * needed * frames;
   for (std::size_t i = 0; i < h; ++i) {
     if (!ok_[i] || sum_[i] < plausible) continue;
     const double room = straight_m_[i] - crept;
@@ -334,7 +337,7 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   }
   if (crept < config_.min_creep_m) f.status = FixStatus::creeping;
   else if (best_mean < config_.min_score) f.status = FixStatus::below_min_score;
-  else if (margin < config_.margin) f.status = FixStatus::not_distinct;
+  else if (margin < needed) f.status = FixStatus::not_distinct;
   else if ((f.node + 1 >= route_nodes_ && !config_.circular) || to_end_m_[f.node] < config_.end_of_route_m)
     f.status = FixStatus::end_of_route;
   else f.status = FixStatus::localised;
@@ -474,7 +477,7 @@ GlobalFix GlobalLocaliser::finish_turn_test() {
   f.runner_up_score = f.has_rival ? second : 0.0;
   f.margin = f.has_rival ? f.score - second : f.score;
   if (test_frames_ == 0 || turn_mean < config_.min_score || turn_mean < kTurnPassFraction * before) f.status = FixStatus::turn_refuted;
-  else if (f.margin < config_.margin) f.status = FixStatus::not_distinct;
+  else if (f.margin < margin_at(f.crept_m)) f.status = FixStatus::not_distinct;
   else f.status = FixStatus::localised;
   last_ = f;
   return f;

@@ -7,7 +7,7 @@
 /// beats every rival by `margin`. A rival is a hypothesis that puts the robot somewhere else: more
 /// than `exclusion_nodes` along the route from the best, and more than `rival_distance_m` away from
 /// it or heading more than `rival_heading_deg` differently (a closed route's end, beside its start,
-/// is the same place). A hypothesis whose route turned over the creep by more than the odometry did
+/// is the same place); by `early_margin` until the robot has crept `early_creep_m`. A hypothesis whose route turned over the creep by more than the odometry did
 /// is out of the running. Each decision says how much further the robot can creep straight and
 /// stay on the route by every hypothesis still in the running (GlobalFix::room_m). Which nodes are
 /// hypotheses is the start prior (prior_hypotheses()). Pure and synchronous: the caller matches,
@@ -34,7 +34,12 @@ struct GlobalLocaliserConfig {
   double step_m = 0.02;            ///< match one frame per this much creeping
   double min_creep_m = 0.3;        ///< decide only after creeping this far (0: on the first frame)
   double min_score = 0.3;          ///< the best mean score must reach this
-  double margin = 0.02;            ///< ... and beat every rival by this
+  double margin = 0.02;            ///< ... and beat every rival by this (after early_creep_m)
+  /// Until the robot has crept early_creep_m the best must beat every rival by early_margin
+  /// instead: a whole-route search has so many rivals that over its first few frames one comes
+  /// close by chance (0: `margin` from the start).
+  double early_margin = 0.0;
+  double early_creep_m = 0.0;      ///< see early_margin
   int exclusion_nodes = 3;         ///< hypotheses this close to the best along the route are not its rivals
   double rival_distance_m = 1.0;   ///< ... nor those whose node is this close in space,
   double rival_heading_deg = 45.0; ///< ... heading within this of the best's
@@ -164,6 +169,11 @@ class GlobalLocaliser {
   void reset() noexcept;
   /// The parameters.
   const GlobalLocaliserConfig& config() const noexcept { return config_; }
+  /// The margin the best must beat its rivals by after creeping `crept_m` (early_margin before
+  /// early_creep_m, then margin).
+  double margin_at(double crept_m) const noexcept {
+    return crept_m < config_.early_creep_m ? config_.early_margin : config_.margin;
+  }
 
   /// The turn test (docs/repeat.md, "Starting"). When the creep has no room left because a
   /// hypothesis still in the running has reached an in-place turn of its route, the robot turns

@@ -108,7 +108,9 @@ struct LocaliseSection {
   bool turn_test = true;            ///< turn in place where a hypothesis in the running turns, to confirm or refute it (event methods)
   double turn_radps = 0.3;          ///< turn rate of that test
   double margin = 0.02;             ///< the best hypothesis must beat every rival by this mean score
-  double anywhere_margin = 0.04;    ///< ... by this with the whole route as hypotheses (more rivals: a higher best rival by chance)
+  double anywhere_margin = 0.04;    ///< ... by this with the whole route as hypotheses, over its first anywhere_margin_m of creeping (more rivals: a high one by chance over few frames)
+  double anywhere_margin_m = 1.0;   ///< see anywhere_margin
+  double anywhere_late_margin = 0.025;  ///< ... and by this after that (what is left are the route's look-alikes)
   int exclusion_nodes = 3;          ///< hypotheses this close to the best along the route are not rivals
   double rival_distance_m = 1.0;    ///< nor are those that put the robot this close to the best's place ...
   double rival_heading_deg = 45.0;  ///< ... heading within this of it
