@@ -298,7 +298,10 @@ TEST_F(ClosedLoop, RepeatsToTheEndFromAStartPartWayAlongTheRoute) {
 }
 
 TEST_F(ClosedLoop, GlobalLocalisationRefusesARobotOffTheRoute) {
-  // In the other hallway: nothing there looks like the route.
+  // In the other hallway: nothing there looks like the route but its end. The creep nears that
+  // hallway's plain end wall as the route's last nodes near theirs, and the route's end leads
+  // (margin 0.027 after 5.8 m, more than anywhere_late_margin): the end of an open route does not
+  // start (GlobalLocaliser::kEndOfRouteM), and the robot stops before the wall.
   SimRepeatOptions opt;
   opt.method = RepeatMethod::event;
   opt.global_localisation = true;

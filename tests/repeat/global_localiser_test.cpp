@@ -359,6 +359,25 @@ TEST(GlobalLocaliser, TheRoomAheadEndsWhereAHypothesisInTheRunningTurns) {
   EXPECT_EQ(c.room_node, 29u);
 }
 
+TEST(GlobalLocaliser, WithAnEarlyMarginTheRunningIsWithinHalfOfTheLargerMargin) {
+  // An alias 24 nodes on, 0.015 below the truth, turns at node 40. The smaller margin (0.025)
+  // would put it out of the running after the first metre (0.015 > 0.0125); half the early
+  // margin (0.02) keeps it in, and it bounds the room as before.
+  auto route = line(60);
+  route[40].kind = NodeKind::turning;
+  GlobalLocaliserConfig c = config();
+  c.margin = 0.025;
+  c.early_margin = 0.04;
+  c.early_creep_m = 1.0;
+  auto g = GlobalLocaliser::make(nodes(60), route, c);
+  ASSERT_TRUE(g);
+  const GlobalFix f = creep(*g, 60, 3, 1.3, 0.6, 0.2, 24, 0.585);
+  ASSERT_EQ(f.status, FixStatus::not_distinct) << f.describe();
+  EXPECT_NEAR(f.margin_needed, 0.025, 1e-12);
+  EXPECT_EQ(f.room_node, 40u);
+  EXPECT_NEAR(f.room_m, 2.6 - f.crept_m, 0.2 + 1e-9);
+}
+
 TEST(GlobalLocaliser, AHypothesisWhoseRouteTurnsWhileTheRobotCreepsStraightIsOut) {
   // Nodes 27..33 are an in-place turn (15 degrees a node), then the route goes on at 90 degrees.
   auto route = line(60);

@@ -312,10 +312,12 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   f.margin_needed = needed;
   f.hypotheses = h;
   // Room to creep on: the least straight route ahead among the hypotheses still in the running
-  // (within half the margin of the best: those that could yet lead).
+  // (within half the margin of the best, the larger margin where there are two: those that
+  // could yet lead; with the smaller one the creep went on past a rival's corner to a turn test
+  // that started 136 m from the truth on outdoor-3).
   f.room_m = kMaxRoomM;
   f.room_node = now(best);
-  const double plausible = sum_[best] - 0.5 * needed * frames;
+  const double plausible = sum_[best] - 0.5 * std::max(config_.margin, config_.early_margin) * frames;
   for (std::size_t i = 0; i < h; ++i) {
     if (!ok_[i] || sum_[i] < plausible) continue;
     const double room = straight_m_[i] - crept;

@@ -108,7 +108,7 @@ struct GlobalFix {
   double margin_needed = 0.0;              ///< see min_score
   std::size_t hypotheses = 0;              ///< hypotheses the prior allowed
   /// How much further the robot can creep straight on and stay on the taught route by every
-  /// hypothesis still in the running (within half of margin_needed of the best): the distance from the start
+  /// hypothesis still in the running (within half the margin of the best, early_margin if larger): the distance from the start
   /// node each puts the robot at to where its route turns, leaves the straight line by more than
   /// kStraightLateralM, or ends, less the distance crept. At most kMaxRoomM.
   double room_m = 0.0;
