@@ -223,8 +223,10 @@ Result<void> RepeatPipeline::set_config(const Config& config) {
 Result<void> RepeatPipeline::begin_localising(std::vector<std::uint32_t> hypotheses, const Pose2& T_odom_base, TimeUs t_us) {
   GlobalLocaliserConfig g = global_config_;
   if (!relocalising_ && options_.prior == StartPrior::anywhere) {
-    g.early_margin = localise_.anywhere_margin, g.early_creep_m = localise_.anywhere_margin_m;
-    g.margin = localise_.anywhere_late_margin, g.end_of_route_m = GlobalLocaliser::kEndOfRouteM;
+    g.early_margin = localise_.anywhere_margin;
+    g.early_creep_m = localise_.anywhere_margin_m;
+    g.margin = localise_.anywhere_late_margin;
+    g.end_of_route_m = GlobalLocaliser::kEndOfRouteM;
   }
   auto global = GlobalLocaliser::make(std::move(hypotheses), localiser_.nodes(), g);
   if (!global) return std::unexpected(global.error());

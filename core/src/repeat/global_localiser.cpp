@@ -137,12 +137,6 @@ GlobalLocaliser::GlobalLocaliser(std::vector<std::uint32_t> hypotheses, std::spa
   poses_.reserve(nodes.size());
   turning_.reserve(nodes.size());
   for (const MapNode& m : nodes) poses_.push_back(m.T_odom_base), turning_.push_back(m.kind == NodeKind::turning ? 1 : 0);
-  to_end_m_.assign(nodes.size(), kMaxRoomM);
-  if (!config_.circular && !nodes.empty()) {
-    to_end_m_.back() = 0.0;
-    for (std::size_t i = nodes.size() - 1; i-- > 0;)
-      to_end_m_[i] = std::min(kMaxRoomM, to_end_m_[i + 1] + (poses_[i + 1].t() - poses_[i].t()).norm());
-  }
   // The straight route ahead of each hypothesis's node: up to the first turning node, the
   // first node j whose chord from the hypothesis's node passes more than kStraightLateralM from
   // the route's node half way (the map's odometry drifts, so a straight hallway is a gentle arc
@@ -220,6 +214,16 @@ bool GlobalLocaliser::rivals(std::size_t a, std::size_t b, std::size_t n) const 
   const Pose2& pb = poses_[std::min(node_after(b, n), route_nodes_ - 1)];
   const double heading_deg = std::abs(wrap_angle(pa.yaw_rad - pb.yaw_rad)) * 180.0 / std::numbers::pi;
   return (pa.t() - pb.t()).norm() > config_.rival_distance_m || heading_deg > config_.rival_heading_deg;
+}
+
+bool GlobalLocaliser::at_end(std::size_t node) const noexcept {
+  if (config_.circular) return false;
+  double to_end = 0.0;
+  for (std::size_t i = node; i + 1 < route_nodes_; ++i) {
+    to_end += (poses_[i + 1].t() - poses_[i].t()).norm();
+    if (to_end >= config_.end_of_route_m) return false;
+  }
+  return true;  // the last node, or within end_of_route_m of it
 }
 
 // The nodes to match: `wanted` gets the distinct node_of(i) below `limit` for i in [0, slots.size()),
@@ -340,8 +344,7 @@ Result<GlobalFix> GlobalLocaliser::add(const Pose2& T_odom_base, std::span<const
   if (crept < config_.min_creep_m) f.status = FixStatus::creeping;
   else if (best_mean < config_.min_score) f.status = FixStatus::below_min_score;
   else if (margin < needed) f.status = FixStatus::not_distinct;
-  else if ((f.node + 1 >= route_nodes_ && !config_.circular) || to_end_m_[f.node] < config_.end_of_route_m)
-    f.status = FixStatus::end_of_route;
+  else if (at_end(f.node)) f.status = FixStatus::end_of_route;
   else f.status = FixStatus::localised;
   last_ = f;
   return f;
@@ -479,7 +482,7 @@ GlobalFix GlobalLocaliser::finish_turn_test() {
   f.runner_up_score = f.has_rival ? second : 0.0;
   f.margin = f.has_rival ? f.score - second : f.score;
   if (test_frames_ == 0 || turn_mean < config_.min_score || turn_mean < kTurnPassFraction * before) f.status = FixStatus::turn_refuted;
-  else if (f.margin < margin_at(f.crept_m)) f.status = FixStatus::not_distinct;
+  else if (f.margin < f.margin_needed) f.status = FixStatus::not_distinct;
   else f.status = FixStatus::localised;
   last_ = f;
   return f;

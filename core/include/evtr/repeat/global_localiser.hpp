@@ -4,11 +4,11 @@
 /// robot at. Hypothesis h ("the first frame was taken at node h") collects the score of each later
 /// frame against node h + n, n the nodes crept since (odometry / Delta_d). It decides once the
 /// robot has crept `min_creep_m`, when the best hypothesis's mean score reaches `min_score` and
-/// beats every rival by `margin`. A rival is a hypothesis that puts the robot somewhere else: more
-/// than `exclusion_nodes` along the route from the best, and more than `rival_distance_m` away from
-/// it or heading more than `rival_heading_deg` differently (a closed route's end, beside its start,
-/// is the same place); by `early_margin` until the robot has crept `early_creep_m`. A hypothesis whose route turned over the creep by more than the odometry did
-/// is out of the running. Each decision says how much further the robot can creep straight and
+/// beats every rival by `margin` (`early_margin` until the robot has crept `early_creep_m`). A
+/// rival is a hypothesis that puts the robot somewhere else: more than `exclusion_nodes` along the
+/// route from the best, and more than `rival_distance_m` away from it or heading more than
+/// `rival_heading_deg` differently (a closed route's end, beside its start, is the same place). A
+/// hypothesis whose route turned over the creep by more than the odometry did is out of the running. Each decision says how much further the robot can creep straight and
 /// stay on the route by every hypothesis still in the running (GlobalFix::room_m). Which nodes are
 /// hypotheses is the start prior (prior_hypotheses()). Pure and synchronous: the caller matches,
 /// moves the robot and decides when to give up.
@@ -108,9 +108,9 @@ struct GlobalFix {
   double margin_needed = 0.0;              ///< see min_score
   std::size_t hypotheses = 0;              ///< hypotheses the prior allowed
   /// How much further the robot can creep straight on and stay on the taught route by every
-  /// hypothesis still in the running (within half the margin of the best, early_margin if larger): the distance from the start
-  /// node each puts the robot at to where its route turns, leaves the straight line by more than
-  /// kStraightLateralM, or ends, less the distance crept. At most kMaxRoomM.
+  /// hypothesis still in the running (within half the margin of the best, early_margin if larger):
+  /// the distance from the start node each puts the robot at to where its route turns, leaves the
+  /// straight line by more than kStraightLateralM, or ends, less the distance crept. At most kMaxRoomM.
   double room_m = 0.0;
   std::size_t room_node = 0;               ///< the node, by the hypothesis that bounds room_m, where the route turns
   /// After a turn test (GlobalLocaliser::begin_turn_test()): the nodes it tested (0 before one), and
@@ -226,13 +226,14 @@ class GlobalLocaliser {
   // Nodes between hypotheses a and b along the route (around the loop on a circular one).
   std::size_t apart(std::size_t a, std::size_t b) const noexcept;
   bool rivals(std::size_t a, std::size_t b, std::size_t n) const noexcept;
+  // True when `node` is an open route's last node or within end_of_route_m of it along the route.
+  bool at_end(std::size_t node) const noexcept;
 
   std::vector<std::uint32_t> hypotheses_;
   std::vector<Pose2> poses_;           // every map node's teach odometry pose
   std::vector<double> straight_m_;     // per hypothesis: straight route ahead of its node (room_m)
   std::vector<std::uint32_t> bend_;    // per hypothesis: the node where that straight route ends
   std::vector<char> turning_;          // per map node: a turning node
-  std::vector<double> to_end_m_;       // per map node: route to the last node of an open route (kMaxRoomM on a circular one)
   std::size_t room_hyp_ = 0;           // the hypothesis that bounds the last decision's room_m
   // The turn test.
   struct Tested {
